@@ -1,0 +1,1 @@
+//! Criterion benches of each core's step and of the transport.

@@ -1,0 +1,342 @@
+//! The pipeline's own settings: rates, names, placement, the PLC link, the supervisor.
+
+use std::net::SocketAddr;
+
+use serde::Deserialize;
+
+use crate::{check, ConfigError};
+
+/// `[pipeline]`: rates, service names, memory locking.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PipelineParams {
+    /// Prefix of every iceoryx2 service name, so that pipelines never collide.
+    /// Letters, digits, `_`, `-` and `/`; 1 to 64 characters.
+    pub service_prefix: String,
+    /// The vehicle's tick period, µs (1000 = 1 kHz; 250 to 10000).
+    pub tick_period_us: u32,
+    /// The driver input's period, ms (1 to 100; the dissertation's 20).
+    pub input_period_ms: u32,
+    /// Lock all memory of each process (`mlockall`) so that no page fault stalls a tick.
+    pub lock_memory: bool,
+}
+
+impl Default for PipelineParams {
+    fn default() -> Self {
+        Self {
+            service_prefix: "efds".into(),
+            tick_period_us: 1000,
+            input_period_ms: 20,
+            lock_memory: true,
+        }
+    }
+}
+
+impl PipelineParams {
+    /// Check every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let prefix_ok = !self.service_prefix.is_empty()
+            && self.service_prefix.len() <= 64
+            && self
+                .service_prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '/'))
+            && !self.service_prefix.starts_with('/');
+        if !prefix_ok {
+            return Err(ConfigError::invalid(
+                "pipeline.service_prefix",
+                format!("{:?}", self.service_prefix),
+                "1 to 64 characters of letters, digits, '_', '-', '/', not starting with '/'",
+            ));
+        }
+        check::int_in_range(
+            "pipeline.tick_period_us",
+            i64::from(self.tick_period_us),
+            250,
+            10_000,
+        )?;
+        check::int_in_range(
+            "pipeline.input_period_ms",
+            i64::from(self.input_period_ms),
+            1,
+            100,
+        )
+    }
+}
+
+/// A scheduling policy as written in the config.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyName {
+    /// SCHED_FIFO real-time; falls back to `other` with a warning when refused.
+    Fifo,
+    /// SCHED_OTHER time-sharing.
+    Other,
+}
+
+/// Where and how one process runs.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessPlacement {
+    /// The CPU to pin to; −1 leaves the process unpinned.
+    pub cpu: i32,
+    /// The scheduling policy.
+    pub policy: PolicyName,
+    /// SCHED_FIFO priority 1..=99 (ignored for `other`).
+    pub priority: i32,
+}
+
+impl ProcessPlacement {
+    fn new(cpu: i32, policy: PolicyName, priority: i32) -> Self {
+        Self {
+            cpu,
+            policy,
+            priority,
+        }
+    }
+
+    fn validate(&self, key: &str) -> Result<(), ConfigError> {
+        check::int_in_range(&format!("{key}.cpu"), i64::from(self.cpu), -1, 1023)?;
+        if self.policy == PolicyName::Fifo {
+            check::int_in_range(&format!("{key}.priority"), i64::from(self.priority), 1, 99)?;
+        }
+        Ok(())
+    }
+}
+
+/// `[placement.<process>]`: CPU, policy and priority of each process.
+///
+/// The default spreads the 1 ms chain over the machine's two cores: the vehicle and the
+/// MCA on CPU 1, the IK, watchdog and plc-udp on CPU 1 too (one tick flows through them
+/// in sequence, so they never compete), the 20 ms input and the supervisor on CPU 0.
+/// Priorities fall along the chain so that a stage that woke the next is not preempted
+/// before it publishes; the watchdog and plc-udp rank highest.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlacementParams {
+    /// The supervisor.
+    pub supervisor: ProcessPlacement,
+    /// The driver input.
+    pub input: ProcessPlacement,
+    /// The vehicle model and 1 ms clock.
+    pub vehicle: ProcessPlacement,
+    /// The MCA.
+    pub mca: ProcessPlacement,
+    /// The IK.
+    pub ik: ProcessPlacement,
+    /// The watchdog.
+    pub watchdog: ProcessPlacement,
+    /// The UDP link to the PLC.
+    pub plc_udp: ProcessPlacement,
+    /// The PLC simulator.
+    pub plc_sim: ProcessPlacement,
+}
+
+impl Default for PlacementParams {
+    fn default() -> Self {
+        use PolicyName::{Fifo, Other};
+        Self {
+            supervisor: ProcessPlacement::new(0, Other, 0),
+            input: ProcessPlacement::new(0, Fifo, 60),
+            vehicle: ProcessPlacement::new(1, Fifo, 80),
+            mca: ProcessPlacement::new(1, Fifo, 81),
+            ik: ProcessPlacement::new(1, Fifo, 82),
+            watchdog: ProcessPlacement::new(1, Fifo, 84),
+            plc_udp: ProcessPlacement::new(1, Fifo, 85),
+            plc_sim: ProcessPlacement::new(0, Fifo, 70),
+        }
+    }
+}
+
+impl PlacementParams {
+    /// Check every process's placement.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (name, placement) in self.all() {
+            placement.validate(&format!("placement.{name}"))?;
+        }
+        Ok(())
+    }
+
+    /// Every process with its config name.
+    pub fn all(&self) -> [(&'static str, &ProcessPlacement); 8] {
+        [
+            ("supervisor", &self.supervisor),
+            ("input", &self.input),
+            ("vehicle", &self.vehicle),
+            ("mca", &self.mca),
+            ("ik", &self.ik),
+            ("watchdog", &self.watchdog),
+            ("plc_udp", &self.plc_udp),
+            ("plc_sim", &self.plc_sim),
+        ]
+    }
+
+    /// The placement of a process by its binary name (`plc-udp` and `plc_udp` both work).
+    pub fn for_process(&self, name: &str) -> Option<&ProcessPlacement> {
+        let key = name.replace('-', "_");
+        self.all()
+            .into_iter()
+            .find(|(candidate, _)| *candidate == key)
+            .map(|(_, placement)| placement)
+    }
+}
+
+/// The datagram format sent to the PLC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlcFormat {
+    /// EFDS protocol v1 (docs/plc-protocol.md): 52-byte setpoints with mode, sequence, CRC.
+    V1,
+    /// The dissertation's bare format: the n strokes as i32 in 0.01 mm, nothing else.
+    Bare,
+}
+
+/// `[plc]`: the UDP link between plc-udp and the PLC.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlcLinkParams {
+    /// Start the PLC simulator on `plc_address` in place of the real PLC.
+    pub simulated: bool,
+    /// The PLC's address and port, where setpoints are sent.
+    pub plc_address: String,
+    /// The host's address and port, where plc-udp listens for status datagrams.
+    pub host_address: String,
+    /// The datagram format.
+    pub format: PlcFormat,
+    /// If approved setpoints stop for longer than this, plc-udp sends mode park, ms.
+    pub park_after_silence_ms: u32,
+    /// Status datagrams older than this make the link state `timeout`, ms.
+    pub status_timeout_ms: u32,
+}
+
+impl Default for PlcLinkParams {
+    fn default() -> Self {
+        Self {
+            simulated: true,
+            plc_address: "127.0.0.1:50600".into(),
+            host_address: "127.0.0.1:50601".into(),
+            format: PlcFormat::V1,
+            park_after_silence_ms: 50,
+            status_timeout_ms: 200,
+        }
+    }
+}
+
+impl PlcLinkParams {
+    /// Check every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.plc_socket_addr()?;
+        self.host_socket_addr()?;
+        check::int_in_range(
+            "plc.park_after_silence_ms",
+            i64::from(self.park_after_silence_ms),
+            2,
+            10_000,
+        )?;
+        check::int_in_range(
+            "plc.status_timeout_ms",
+            i64::from(self.status_timeout_ms),
+            10,
+            60_000,
+        )
+    }
+
+    /// The PLC's address.
+    pub fn plc_socket_addr(&self) -> Result<SocketAddr, ConfigError> {
+        parse_addr("plc.plc_address", &self.plc_address)
+    }
+
+    /// The host's address.
+    pub fn host_socket_addr(&self) -> Result<SocketAddr, ConfigError> {
+        parse_addr("plc.host_address", &self.host_address)
+    }
+}
+
+fn parse_addr(key: &str, text: &str) -> Result<SocketAddr, ConfigError> {
+    text.parse().map_err(|_| {
+        ConfigError::invalid(
+            key,
+            format!("{text:?}"),
+            "an IP address and port such as \"127.0.0.1:50600\"",
+        )
+    })
+}
+
+/// `[supervisor]`: start-up, status and shut-down timing.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorParams {
+    /// How long every stage has to report ready after start, s.
+    pub startup_timeout_s: f64,
+    /// How long parking may take before the supervisor stops anyway, s.
+    pub park_timeout_s: f64,
+    /// A stage whose heartbeat is older than this is reported dead, s.
+    pub heartbeat_timeout_s: f64,
+    /// Start the watchdog's soft start as soon as every stage is ready.
+    pub auto_start: bool,
+}
+
+impl Default for SupervisorParams {
+    fn default() -> Self {
+        Self {
+            startup_timeout_s: 10.0,
+            park_timeout_s: 10.0,
+            heartbeat_timeout_s: 1.0,
+            auto_start: true,
+        }
+    }
+}
+
+impl SupervisorParams {
+    /// Check every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check::in_range("supervisor.startup_timeout_s", self.startup_timeout_s, 0.5, 600.0)?;
+        check::in_range("supervisor.park_timeout_s", self.park_timeout_s, 0.5, 600.0)?;
+        check::in_range(
+            "supervisor.heartbeat_timeout_s",
+            self.heartbeat_timeout_s,
+            0.2,
+            60.0,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_prefix_is_rejected_with_its_value() {
+        let params = PipelineParams {
+            service_prefix: "bad prefix!".into(),
+            ..PipelineParams::default()
+        };
+        let err = params.validate().unwrap_err().to_string();
+        assert!(err.contains("pipeline.service_prefix") && err.contains("bad prefix!"), "{err}");
+    }
+
+    #[test]
+    fn fifo_priority_out_of_range_is_rejected() {
+        let mut placement = PlacementParams::default();
+        placement.vehicle.priority = 120;
+        let err = placement.validate().unwrap_err().to_string();
+        assert!(err.contains("placement.vehicle.priority") && err.contains("120"), "{err}");
+    }
+
+    #[test]
+    fn bad_address_is_rejected() {
+        let params = PlcLinkParams {
+            plc_address: "localhost".into(),
+            ..PlcLinkParams::default()
+        };
+        let err = params.validate().unwrap_err().to_string();
+        assert!(err.contains("plc.plc_address"), "{err}");
+    }
+
+    #[test]
+    fn placement_by_binary_name() {
+        let placement = PlacementParams::default();
+        assert_eq!(placement.for_process("plc-udp"), Some(&placement.plc_udp));
+        assert_eq!(placement.for_process("nope"), None);
+    }
+}

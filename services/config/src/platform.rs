@@ -1,0 +1,194 @@
+//! `[platform]`: the mechanism, its joints and stroke limits.
+//!
+//! The default is the dissertation's rig (MODELS.md §1): three SEW linear actuators in a
+//! 3-RPS topology, actuator 1 rear, 2 front left, 3 front right, stroke 0–350 mm, middle
+//! 175 mm. The dissertation gives no joint coordinates; the geometry below fits its
+//! footprint (2.2 m × 1.35 m × 0.77 m) and reaches ±7° of roll and pitch within the
+//! stroke: platform joints B1 = (−1.0, 0, 0), B2 = (0.5, 0.6, 0), B3 = (0.5, −0.6, 0) m,
+//! base joints straight below them at neutral, R axis of actuator 1 along y, of
+//! actuators 2 and 3 along x. The platform frame's origin is 0.6 m above the base frame's
+//! at neutral, where every leg is at mid-stroke (0.425 m + 0.175 m).
+
+use serde::Deserialize;
+
+use crate::{check, ConfigError};
+
+/// The mechanism of the platform.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mechanism {
+    /// 3-RPS: three prismatic legs, revolute at the base, spherical at the platform (the rig).
+    Rps3,
+    /// 3-PSU with a passive central chain (Table 3.2).
+    Psu3,
+    /// 3-SPU with a passive central chain (Table 3.3).
+    Spu3,
+    /// 4-SPU with a passive central chain (Table 3.5).
+    Spu4,
+    /// A 6-SPS Stewart hexapod.
+    Stewart6,
+}
+
+impl Mechanism {
+    /// The config name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mechanism::Rps3 => "rps3",
+            Mechanism::Psu3 => "psu3",
+            Mechanism::Spu3 => "spu3",
+            Mechanism::Spu4 => "spu4",
+            Mechanism::Stewart6 => "stewart6",
+        }
+    }
+
+    /// Number of actuators.
+    pub fn actuator_count(self) -> usize {
+        match self {
+            Mechanism::Rps3 | Mechanism::Psu3 | Mechanism::Spu3 => 3,
+            Mechanism::Spu4 => 4,
+            Mechanism::Stewart6 => 6,
+        }
+    }
+}
+
+/// `[platform]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlatformParams {
+    /// The mechanism. This version's IK stage implements `rps3`.
+    pub mechanism: Mechanism,
+    /// Base joints A_i in the base frame, m.
+    pub base_joints_m: Vec<[f64; 3]>,
+    /// Platform joints B_i in the platform frame at the neutral pose, m.
+    pub platform_joints_m: Vec<[f64; 3]>,
+    /// rps3 only: the revolute joint axis u_i at A_i (normalised on use).
+    pub revolute_axes: Vec<[f64; 3]>,
+    /// Leg length when the stroke is zero (prismatic legs), m, per leg.
+    pub leg_length_at_zero_stroke_m: Vec<f64>,
+    /// psu3 only: the fixed link length, m.
+    pub link_length_m: f64,
+    /// psu3/spu3/spu4: the central passive joint in the platform frame, m.
+    pub passive_centre_m: [f64; 3],
+    /// Stroke at the retracted end, m.
+    pub stroke_min_m: f64,
+    /// Stroke at the extended end, m.
+    pub stroke_max_m: f64,
+    /// Height of the platform frame's origin above the base frame's origin at the
+    /// neutral pose (heave = 0), m.
+    pub neutral_height_m: f64,
+}
+
+impl Default for PlatformParams {
+    fn default() -> Self {
+        Self {
+            mechanism: Mechanism::Rps3,
+            base_joints_m: vec![[-1.0, 0.0, 0.0], [0.5, 0.6, 0.0], [0.5, -0.6, 0.0]],
+            platform_joints_m: vec![[-1.0, 0.0, 0.0], [0.5, 0.6, 0.0], [0.5, -0.6, 0.0]],
+            revolute_axes: vec![[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+            leg_length_at_zero_stroke_m: vec![0.425, 0.425, 0.425],
+            link_length_m: 0.35,
+            passive_centre_m: [0.0, 0.0, -0.13],
+            stroke_min_m: 0.0,
+            stroke_max_m: 0.35,
+            neutral_height_m: 0.6,
+        }
+    }
+}
+
+impl PlatformParams {
+    /// Number of actuators of the configured mechanism.
+    pub fn actuator_count(&self) -> usize {
+        self.mechanism.actuator_count()
+    }
+
+    /// The middle of the stroke, m (where the PLC parks).
+    pub fn stroke_middle_m(&self) -> f64 {
+        0.5 * (self.stroke_min_m + self.stroke_max_m)
+    }
+
+    /// Check every value and that the vectors fit the mechanism.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.mechanism != Mechanism::Rps3 {
+            return Err(ConfigError::invalid(
+                "platform.mechanism",
+                format!("{:?}", self.mechanism.as_str()),
+                "\"rps3\" (the only mechanism this version's IK stage implements)",
+            ));
+        }
+        let n = self.actuator_count();
+        check::length("platform.base_joints_m", self.base_joints_m.len(), n)?;
+        check::length("platform.platform_joints_m", self.platform_joints_m.len(), n)?;
+        check::length("platform.revolute_axes", self.revolute_axes.len(), n)?;
+        check::length(
+            "platform.leg_length_at_zero_stroke_m",
+            self.leg_length_at_zero_stroke_m.len(),
+            n,
+        )?;
+        for (key, rows) in [
+            ("platform.base_joints_m", &self.base_joints_m),
+            ("platform.platform_joints_m", &self.platform_joints_m),
+            ("platform.revolute_axes", &self.revolute_axes),
+        ] {
+            for (index, row) in rows.iter().enumerate() {
+                check::all_finite(&format!("{key}[{index}]"), row)?;
+            }
+        }
+        for (index, axis) in self.revolute_axes.iter().enumerate() {
+            let norm = axis.iter().map(|c| c * c).sum::<f64>().sqrt();
+            if norm < 1e-9 {
+                return Err(ConfigError::invalid(
+                    format!("platform.revolute_axes[{index}]"),
+                    format!("{axis:?}"),
+                    "a non-zero axis vector",
+                ));
+            }
+        }
+        for (index, length) in self.leg_length_at_zero_stroke_m.iter().enumerate() {
+            check::above(
+                &format!("platform.leg_length_at_zero_stroke_m[{index}]"),
+                *length,
+                0.0,
+                10.0,
+            )?;
+        }
+        check::in_range("platform.stroke_min_m", self.stroke_min_m, 0.0, 5.0)?;
+        check::above(
+            "platform.stroke_max_m",
+            self.stroke_max_m,
+            self.stroke_min_m,
+            5.0,
+        )?;
+        check::above("platform.neutral_height_m", self.neutral_height_m, 0.0, 10.0)?;
+        check::above("platform.link_length_m", self.link_length_m, 0.0, 10.0)?;
+        check::all_finite("platform.passive_centre_m", &self.passive_centre_m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_rig_is_at_mid_stroke_at_neutral() {
+        let params = PlatformParams::default();
+        for i in 0..3 {
+            let a = params.base_joints_m[i];
+            let b = params.platform_joints_m[i];
+            let leg = ((b[0] - a[0]).powi(2)
+                + (b[1] - a[1]).powi(2)
+                + (b[2] + params.neutral_height_m - a[2]).powi(2))
+            .sqrt();
+            let stroke = leg - params.leg_length_at_zero_stroke_m[i];
+            assert!((stroke - 0.175).abs() < 1e-12, "leg {i}: {stroke}");
+        }
+        assert!((params.stroke_middle_m() - 0.175).abs() < 1e-15);
+    }
+
+    #[test]
+    fn wrong_joint_count_is_named() {
+        let mut params = PlatformParams::default();
+        params.base_joints_m.pop();
+        let err = params.validate().unwrap_err().to_string();
+        assert!(err.contains("platform.base_joints_m") && err.contains("exactly 3"), "{err}");
+    }
+}

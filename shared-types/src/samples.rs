@@ -1,0 +1,436 @@
+//! The sample layouts. Every sample starts with a [`SampleHeader`].
+//!
+//! Times are `CLOCK_MONOTONIC` nanoseconds of the machine the pipeline runs on.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{LIMIT_KIND_SLOTS, MAX_ACTUATORS};
+
+/// Implemented by every sample: its layout version and the header accessors.
+pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
+    /// The layout version, also part of the type name given to iceoryx2.
+    const LAYOUT_VERSION: u32;
+    /// The header of this sample.
+    fn header(&self) -> &SampleHeader;
+    /// The header of this sample, mutable.
+    fn header_mut(&mut self) -> &mut SampleHeader;
+}
+
+/// The header every sample starts with.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::SampleHeader.v1")]
+pub struct SampleHeader {
+    /// The vehicle tick this sample derives from (1 ms ticks since the vehicle started;
+    /// the input process uses the last vehicle tick it saw, 0 before the first).
+    pub tick: u64,
+    /// Monotonic time of the deadline of that vehicle tick, ns.
+    pub t_origin_ns: u64,
+    /// Monotonic time at which this sample was published, ns.
+    pub t_publish_ns: u64,
+    /// Per-publisher sequence number, +1 per sample published, starting at 1.
+    pub sequence: u32,
+    /// The layout version of the sample (equals its `Sample::LAYOUT_VERSION`).
+    pub layout_version: u32,
+}
+
+impl SampleHeader {
+    /// A header for a sample of type `S`.
+    pub fn for_sample<S: Sample>(tick: u64, t_origin_ns: u64) -> Self {
+        Self {
+            tick,
+            t_origin_ns,
+            t_publish_ns: 0,
+            sequence: 0,
+            layout_version: S::LAYOUT_VERSION,
+        }
+    }
+}
+
+macro_rules! impl_sample {
+    ($ty:ty, $version:expr, $size:expr) => {
+        impl Sample for $ty {
+            const LAYOUT_VERSION: u32 = $version;
+            fn header(&self) -> &SampleHeader {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut SampleHeader {
+                &mut self.header
+            }
+        }
+        // Compile-time layout checks: a size change without a version bump fails to build.
+        const _: () = assert!(core::mem::size_of::<$ty>() == $size);
+        const _: () = assert!(core::mem::align_of::<$ty>() == 8);
+    };
+}
+
+/// The driver's controls, every 20 ms, from the input process.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::DriverInput.v1")]
+pub struct DriverInput {
+    /// Common header.
+    pub header: SampleHeader,
+    /// Time of the driver input since its source started, s (the scenario clock).
+    pub t_input_s: f64,
+    /// Steering-wheel angle, rad, positive to the left (counter-clockwise), ±2π typical.
+    pub steering_wheel_angle_rad: f64,
+    /// Throttle pedal, 0 (released) … 1 (floored).
+    pub throttle_ratio: f64,
+    /// Brake pedal, 0 (released) … 1 (full braking).
+    pub brake_ratio: f64,
+    /// Clutch pedal, 0 (engaged) … 1 (disengaged); 0 for the automatic drivetrain.
+    pub clutch_ratio: f64,
+    /// Selected gear: −1 reverse, 0 neutral, 1… forward; 1 for a single-ratio drivetrain.
+    pub gear: i32,
+    /// Buttons, bits of [`crate::buttons`].
+    pub buttons: u32,
+    /// Where the input comes from, [`crate::InputSource`] code.
+    pub source: u32,
+    /// 1 when the scripted manoeuvre or the playback has reached its end, else 0.
+    pub finished: u32,
+}
+impl_sample!(DriverInput, 1, 88);
+
+/// The vehicle's motion at the driver's head, every 1 ms, from the vehicle process.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::VehicleMotion.v1")]
+pub struct VehicleMotion {
+    /// Common header.
+    pub header: SampleHeader,
+    /// Simulated time since the vehicle started, s.
+    pub t_s: f64,
+    /// Specific force at the driver's head, vehicle frame (x fwd, y left, z up), m/s².
+    /// Standing still and level: (0, 0, +9.81). Excludes the road-induced vibration.
+    pub specific_force_head_m_s2: [f64; 3],
+    /// Angular velocity of the body in the vehicle frame (p, q, r), rad/s.
+    pub angular_velocity_rad_s: [f64; 3],
+    /// Angular acceleration of the body in the vehicle frame, rad/s².
+    pub angular_acceleration_rad_s2: [f64; 3],
+    /// Body roll angle relative to the road, rad, positive right side down.
+    pub roll_rad: f64,
+    /// Body pitch angle relative to the road, rad, positive nose down.
+    pub pitch_rad: f64,
+    /// Heading (yaw) in the world frame, rad, positive to the left.
+    pub yaw_rad: f64,
+    /// Speed over ground along the vehicle's x axis, m/s.
+    pub speed_m_s: f64,
+    /// Position of the centre of gravity in the world frame (x, y), m.
+    pub position_world_m: [f64; 2],
+    /// Sideslip angle at the centre of gravity, rad.
+    pub sideslip_rad: f64,
+    /// Road-induced vertical acceleration at the driver's head, m/s², kept apart so that
+    /// the MCA can treat it as vibration.
+    pub road_vertical_acceleration_m_s2: f64,
+    /// Front-wheel steer angle, rad, positive to the left.
+    pub front_steer_angle_rad: f64,
+    /// 1 when the vehicle model is standing still (speed below 0.1 m/s), else 0.
+    pub standstill: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+}
+impl_sample!(VehicleMotion, 1, 192);
+
+/// A pose of the platform relative to its neutral pose.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::Pose6.v1")]
+pub struct Pose6 {
+    /// Surge (x), m. Zero on a 3-DOF rig.
+    pub surge_m: f64,
+    /// Sway (y), m. Zero on a 3-DOF rig.
+    pub sway_m: f64,
+    /// Heave (z) above neutral, m.
+    pub heave_m: f64,
+    /// Roll about x, rad, positive right side down.
+    pub roll_rad: f64,
+    /// Pitch about y, rad, positive nose down.
+    pub pitch_rad: f64,
+    /// Yaw about z, rad, positive left. Zero on a 3-DOF rig.
+    pub yaw_rad: f64,
+}
+
+/// The rates of a [`Pose6`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::PoseRate6.v1")]
+pub struct PoseRate6 {
+    /// Surge rate, m/s.
+    pub surge_m_s: f64,
+    /// Sway rate, m/s.
+    pub sway_m_s: f64,
+    /// Heave rate, m/s.
+    pub heave_m_s: f64,
+    /// Roll rate (Euler angle rate), rad/s.
+    pub roll_rad_s: f64,
+    /// Pitch rate (Euler angle rate), rad/s.
+    pub pitch_rad_s: f64,
+    /// Yaw rate (Euler angle rate), rad/s.
+    pub yaw_rad_s: f64,
+}
+
+/// The wanted platform pose, from the MCA, every 1 ms.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::PlatformPose.v1")]
+pub struct PlatformPose {
+    /// Common header.
+    pub header: SampleHeader,
+    /// Wanted pose relative to neutral.
+    pub pose: Pose6,
+    /// Rates of the wanted pose.
+    pub rate: PoseRate6,
+    /// Tilt-coordination part of roll and pitch (roll, pitch), rad, for monitoring.
+    pub tilt_coordination_rad: [f64; 2],
+    /// Bits set when the MCA limited its output this tick: bit 0 tilt rate limit,
+    /// bit 1 tilt angle cap, bit 2 heave limit, bit 3 asin argument saturated.
+    pub limit_flags: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+}
+impl_sample!(PlatformPose, 1, 152);
+
+/// MCA limit flags (bits of [`PlatformPose::limit_flags`]).
+pub mod mca_flags {
+    /// The tilt-coordination rate limiter was active.
+    pub const TILT_RATE_LIMITED: u32 = 1 << 0;
+    /// The tilt angle was capped.
+    pub const TILT_CAPPED: u32 = 1 << 1;
+    /// The heave was limited to the workspace.
+    pub const HEAVE_LIMITED: u32 = 1 << 2;
+    /// The tilt-coordination `asin` argument was saturated.
+    pub const ASIN_SATURATED: u32 = 1 << 3;
+}
+
+/// The actuator strokes for the wanted pose, from the IK, every 1 ms.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::ActuatorCommand.v1")]
+pub struct ActuatorCommand {
+    /// Common header.
+    pub header: SampleHeader,
+    /// The pose the strokes realise (the MCA's wanted pose plus the parasitic motion the
+    /// mechanism forces, e.g. x, y, yaw of a 3-RPS).
+    pub pose: Pose6,
+    /// Rates of that pose.
+    pub rate: PoseRate6,
+    /// Stroke of each actuator from its retracted end, m; slots ≥ `actuator_count` are 0.
+    pub stroke_m: [f64; MAX_ACTUATORS],
+    /// Stroke velocity of each actuator, m/s.
+    pub stroke_velocity_m_s: [f64; MAX_ACTUATORS],
+    /// Condition number of the Jacobian at this pose (1 = isotropic; large = near singular).
+    pub condition_number: f64,
+    /// Number of actuators in use (1..=6).
+    pub actuator_count: u32,
+    /// 1 when the IK found the pose reachable within the stroke limits, else 0.
+    pub reachable: u32,
+}
+impl_sample!(ActuatorCommand, 1, 240);
+
+/// The setpoint the watchdog approved, the only thing plc-udp will ever encode.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::ApprovedSetpoint.v1")]
+pub struct ApprovedSetpoint {
+    /// Common header (tick and origin of the command it answers; in states without a
+    /// live command, the last command's tick and the watchdog's own clock).
+    pub header: SampleHeader,
+    /// Approved stroke of each actuator from its retracted end, m.
+    pub stroke_m: [f64; MAX_ACTUATORS],
+    /// Approved stroke velocity of each actuator, m/s.
+    pub stroke_velocity_m_s: [f64; MAX_ACTUATORS],
+    /// Mode for the PLC, [`crate::SetpointMode`] code.
+    pub mode: u32,
+    /// Watchdog state when approved, [`crate::WatchdogState`] code.
+    pub watchdog_state: u32,
+    /// Number of actuators in use (1..=6).
+    pub actuator_count: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+}
+impl_sample!(ApprovedSetpoint, 1, 144);
+
+/// The watchdog's state, counters and last transition, every tick it runs.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::WatchdogStatus.v1")]
+pub struct WatchdogStatus {
+    /// Common header.
+    pub header: SampleHeader,
+    /// Hits of each limit, indexed by [`crate::LimitKind`] code.
+    pub limit_hits: [u64; LIMIT_KIND_SLOTS],
+    /// Commands received from the IK.
+    pub commands_received: u64,
+    /// Ticks the watchdog ran without a fresh command.
+    pub ticks_without_command: u64,
+    /// Number of state transitions so far.
+    pub transitions: u64,
+    /// Monotonic time of the last transition, ns.
+    pub t_last_transition_ns: u64,
+    /// Current state, [`crate::WatchdogState`] code.
+    pub state: u32,
+    /// State before the last transition, [`crate::WatchdogState`] code.
+    pub previous_state: u32,
+    /// Reason of the last transition, [`crate::TransitionReason`] code.
+    pub reason: u32,
+    /// The limit that caused the latched fault, [`crate::LimitKind`] code, or u32::MAX.
+    pub fault_limit: u32,
+}
+impl_sample!(WatchdogStatus, 1, 208);
+
+/// The PLC's status as plc-udp last received it, plus the link's own counters.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::PlcStatus.v1")]
+pub struct PlcStatus {
+    /// Common header (tick of the last approved setpoint sent).
+    pub header: SampleHeader,
+    /// Actual strokes the PLC reported, m.
+    pub actual_stroke_m: [f64; MAX_ACTUATORS],
+    /// Setpoint datagrams sent.
+    pub datagrams_sent: u64,
+    /// Valid status datagrams received from the configured PLC address.
+    pub status_received: u64,
+    /// Status datagrams dropped as malformed (size, magic, version, CRC).
+    pub status_malformed: u64,
+    /// Datagrams dropped because they came from another address or port.
+    pub status_foreign: u64,
+    /// Approved setpoints plc-udp refused to encode (its own re-check failed).
+    pub setpoints_rejected: u64,
+    /// Setpoints not sent before the next tick's deadline.
+    pub send_deadline_misses: u64,
+    /// End-to-end latency over the last report interval (vehicle tick deadline to `send`
+    /// returned), 50th percentile, ns.
+    pub e2e_latency_p50_ns: u64,
+    /// Same, 99th percentile, ns.
+    pub e2e_latency_p99_ns: u64,
+    /// Same, maximum, ns.
+    pub e2e_latency_max_ns: u64,
+    /// Monotonic time the last valid status datagram arrived, ns (0: none yet).
+    pub t_last_status_ns: u64,
+    /// The PLC's state, [`crate::PlcState`] code.
+    pub plc_state: u32,
+    /// Link state, [`crate::PlcLinkState`] code.
+    pub link_state: u32,
+    /// Last sequence the PLC accepted.
+    pub last_accepted_sequence: u32,
+    /// The PLC's fault bits.
+    pub fault_bits: u32,
+}
+impl_sample!(PlcStatus, 1, 176);
+
+/// A command of the operator or the supervisor to the watchdog.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::OperatorCommand.v1")]
+pub struct OperatorCommand {
+    /// Common header (tick 0; origin = publish time).
+    pub header: SampleHeader,
+    /// The command, [`crate::OperatorCommandKind`] code.
+    pub command: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+}
+impl_sample!(OperatorCommand, 1, 40);
+
+/// A process's liveness and loop statistics, about every 100 ms.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("efds::StageHeartbeat.v1")]
+pub struct StageHeartbeat {
+    /// Common header (last tick processed).
+    pub header: SampleHeader,
+    /// Loop iterations (ticks processed) so far.
+    pub loops: u64,
+    /// Deadline misses so far (for the vehicle: timer wake-ups later than one period;
+    /// for the others: a tick processed after the next tick's deadline).
+    pub deadline_misses: u64,
+    /// Loop time (work only, wake-up to publish), 99th percentile since start, ns.
+    pub loop_time_p99_ns: u64,
+    /// Loop time, maximum since start, ns.
+    pub loop_time_max_ns: u64,
+    /// Timer lateness (wake-up minus deadline), 99th percentile, ns; 0 for event-driven stages.
+    pub lateness_p99_ns: u64,
+    /// Timer lateness, maximum, ns.
+    pub lateness_max_ns: u64,
+    /// The stage, [`crate::StageId`] code.
+    pub stage: u32,
+    /// Process id.
+    pub pid: u32,
+    /// The CPU the process is pinned to, −1 if not pinned.
+    pub cpu: i32,
+    /// The policy it runs under, [`crate::SchedPolicy`] code.
+    pub policy: u32,
+    /// Its real-time priority (0 for SCHED_OTHER).
+    pub priority: i32,
+    /// 1 once the stage has opened all its ports and entered its loop.
+    pub ready: u32,
+}
+impl_sample!(StageHeartbeat, 1, 104);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[allow(unsafe_code)]
+    fn type_name_of<T: ZeroCopySend>() -> &'static str {
+        // SAFETY: `type_name` is only unsafe because implementors must keep it unique.
+        unsafe { <T as ZeroCopySend>::type_name() }
+    }
+
+    #[test]
+    fn type_names_carry_the_layout_version() {
+        fn check<S: Sample>(base: &str) {
+            let name = type_name_of::<S>();
+            assert_eq!(name, format!("efds::{base}.v{}", S::LAYOUT_VERSION));
+        }
+        check::<DriverInput>("DriverInput");
+        check::<VehicleMotion>("VehicleMotion");
+        check::<PlatformPose>("PlatformPose");
+        check::<ActuatorCommand>("ActuatorCommand");
+        check::<ApprovedSetpoint>("ApprovedSetpoint");
+        check::<WatchdogStatus>("WatchdogStatus");
+        check::<PlcStatus>("PlcStatus");
+        check::<OperatorCommand>("OperatorCommand");
+        check::<StageHeartbeat>("StageHeartbeat");
+    }
+
+    #[test]
+    fn header_is_first_and_32_bytes() {
+        assert_eq!(core::mem::size_of::<SampleHeader>(), 32);
+        let motion = VehicleMotion::default();
+        let base = &motion as *const VehicleMotion as usize;
+        let header = &motion.header as *const SampleHeader as usize;
+        assert_eq!(base, header);
+    }
+
+    #[test]
+    fn sizes_are_the_sum_of_their_fields() {
+        // Independent count of each layout: header 32 bytes, f64/u64 8, u32/i32 4.
+        assert_eq!(core::mem::size_of::<DriverInput>(), 32 + 5 * 8 + 4 * 4);
+        assert_eq!(
+            core::mem::size_of::<VehicleMotion>(),
+            32 + 8 + 3 * 3 * 8 + 4 * 8 + 2 * 8 + 3 * 8 + 2 * 4
+        );
+        assert_eq!(core::mem::size_of::<PlatformPose>(), 32 + 12 * 8 + 2 * 8 + 2 * 4);
+        assert_eq!(
+            core::mem::size_of::<ActuatorCommand>(),
+            32 + 12 * 8 + 12 * 8 + 8 + 2 * 4
+        );
+        assert_eq!(core::mem::size_of::<ApprovedSetpoint>(), 32 + 12 * 8 + 4 * 4);
+        assert_eq!(
+            core::mem::size_of::<WatchdogStatus>(),
+            32 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 4 * 4
+        );
+        assert_eq!(core::mem::size_of::<PlcStatus>(), 32 + 6 * 8 + 10 * 8 + 4 * 4);
+        assert_eq!(core::mem::size_of::<StageHeartbeat>(), 32 + 6 * 8 + 6 * 4);
+    }
+
+    #[test]
+    fn header_for_sample_sets_the_layout_version() {
+        let header = SampleHeader::for_sample::<PlatformPose>(7, 11);
+        assert_eq!(header.layout_version, PlatformPose::LAYOUT_VERSION);
+        assert_eq!((header.tick, header.t_origin_ns), (7, 11));
+    }
+}

@@ -1,0 +1,142 @@
+//! The service names and the one place that says which service carries which sample,
+//! with the QoS every process creates or opens it with.
+//!
+//! A full service name is `<prefix>/<name>`; the prefix comes from the config
+//! (`[pipeline] service_prefix`) so that several pipelines, and parallel tests, never
+//! collide. Every publish-subscribe service is paired with an event service of the same
+//! name that wakes the next stage.
+
+use crate::samples::*;
+
+/// The quality of service of one publish-subscribe service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceSpec {
+    /// The name below the prefix.
+    pub name: &'static str,
+    /// Maximum number of publishers. 1 for the approved setpoints: only the watchdog.
+    pub max_publishers: usize,
+    /// Maximum number of subscribers.
+    pub max_subscribers: usize,
+    /// Samples a late-joining subscriber receives.
+    pub history_size: usize,
+    /// Samples a subscriber's buffer holds; with safe overflow the oldest is dropped.
+    pub subscriber_buffer_size: usize,
+    /// Maximum number of listeners of the paired event service.
+    pub max_listeners: usize,
+    /// Maximum number of notifiers of the paired event service.
+    pub max_notifiers: usize,
+}
+
+impl ServiceSpec {
+    /// The full service name under a prefix.
+    pub fn full_name(&self, prefix: &str) -> String {
+        format!("{}/{}", prefix.trim_end_matches('/'), self.name)
+    }
+}
+
+/// Ties a sample type to the one service that carries it.
+pub trait Carried: Sample {
+    /// The service that carries this sample.
+    const SERVICE: ServiceSpec;
+}
+
+const fn spec(
+    name: &'static str,
+    max_publishers: usize,
+    max_subscribers: usize,
+    subscriber_buffer_size: usize,
+) -> ServiceSpec {
+    ServiceSpec {
+        name,
+        max_publishers,
+        max_subscribers,
+        history_size: 1,
+        subscriber_buffer_size,
+        max_listeners: max_subscribers,
+        max_notifiers: max_publishers,
+    }
+}
+
+// Subscriber counts leave room for monitors and test probes besides the next stage.
+// Publisher counts are 1 where one process owns the stream, except where fault-injection
+// tests must be able to add a buggy upstream (vehicle, mca, ik outputs: 2).
+
+/// Driver input: input → vehicle, watchdog (buttons), monitors.
+pub const DRIVER_INPUT: ServiceSpec = spec("driver_input", 2, 6, 4);
+/// Vehicle motion: vehicle → mca, input (path-following driver), monitors.
+pub const VEHICLE_MOTION: ServiceSpec = spec("vehicle_motion", 2, 6, 4);
+/// Platform pose: mca → ik, monitors.
+pub const PLATFORM_POSE: ServiceSpec = spec("platform_pose", 2, 6, 4);
+/// Actuator command: ik → watchdog, monitors.
+pub const ACTUATOR_COMMAND: ServiceSpec = spec("actuator_command", 2, 6, 4);
+/// Approved setpoint: watchdog → plc-udp, monitors. Exactly one publisher: safety has one door.
+pub const APPROVED_SETPOINT: ServiceSpec = spec("approved_setpoint", 1, 6, 4);
+/// Watchdog status: watchdog → supervisor, monitors.
+pub const WATCHDOG_STATUS: ServiceSpec = spec("watchdog_status", 1, 6, 4);
+/// PLC status: plc-udp → watchdog, supervisor, monitors.
+pub const PLC_STATUS: ServiceSpec = spec("plc_status", 1, 6, 4);
+/// Operator commands: supervisor (and operator tools) → watchdog.
+pub const OPERATOR_COMMAND: ServiceSpec = spec("operator_command", 4, 4, 16);
+/// Heartbeats: every stage → supervisor.
+pub const STAGE_HEARTBEAT: ServiceSpec = spec("stage_heartbeat", 8, 4, 64);
+
+impl Carried for DriverInput {
+    const SERVICE: ServiceSpec = DRIVER_INPUT;
+}
+impl Carried for VehicleMotion {
+    const SERVICE: ServiceSpec = VEHICLE_MOTION;
+}
+impl Carried for PlatformPose {
+    const SERVICE: ServiceSpec = PLATFORM_POSE;
+}
+impl Carried for ActuatorCommand {
+    const SERVICE: ServiceSpec = ACTUATOR_COMMAND;
+}
+impl Carried for ApprovedSetpoint {
+    const SERVICE: ServiceSpec = APPROVED_SETPOINT;
+}
+impl Carried for WatchdogStatus {
+    const SERVICE: ServiceSpec = WATCHDOG_STATUS;
+}
+impl Carried for PlcStatus {
+    const SERVICE: ServiceSpec = PLC_STATUS;
+}
+impl Carried for OperatorCommand {
+    const SERVICE: ServiceSpec = OPERATOR_COMMAND;
+}
+impl Carried for StageHeartbeat {
+    const SERVICE: ServiceSpec = STAGE_HEARTBEAT;
+}
+
+/// Every service of a pipeline, for the supervisor that creates them all.
+pub const ALL_SERVICES: &[ServiceSpec] = &[
+    DRIVER_INPUT,
+    VEHICLE_MOTION,
+    PLATFORM_POSE,
+    ACTUATOR_COMMAND,
+    APPROVED_SETPOINT,
+    WATCHDOG_STATUS,
+    PLC_STATUS,
+    OPERATOR_COMMAND,
+    STAGE_HEARTBEAT,
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_prefixed() {
+        let mut names: Vec<_> = ALL_SERVICES.iter().map(|s| s.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), ALL_SERVICES.len());
+        assert_eq!(VEHICLE_MOTION.full_name("efds/test1/"), "efds/test1/vehicle_motion");
+    }
+
+    #[test]
+    fn approved_setpoints_admit_exactly_one_publisher() {
+        assert_eq!(<ApprovedSetpoint as Carried>::SERVICE.max_publishers, 1);
+        assert_eq!(<ApprovedSetpoint as Carried>::SERVICE.max_notifiers, 1);
+    }
+}
