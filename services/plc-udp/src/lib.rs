@@ -1,1 +1,3 @@
-//! placeholder
+//! plc-udp: the last door before the PLC.
+
+pub mod protocol;

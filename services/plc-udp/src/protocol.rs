@@ -1,0 +1,1 @@
+//! PLC wire protocol v1 (placeholder, being written).
