@@ -1,1 +1,23 @@
-//! placeholder
+//! # EFDS runtime: the common shell of every process
+//!
+//! What every process needs around its pure core, and nothing else:
+//! - [`clock`]: the monotonic clock and the absolute-deadline [`clock::PeriodicTimer`];
+//! - [`placement`]: pinning (core_affinity), SCHED_FIFO priority (thread-priority) and
+//!   memory locking, each with a one-line warning and a fallback when the OS refuses;
+//! - [`signals`]: SIGINT/SIGTERM as a flag the loop checks;
+//! - [`ports`]: iceoryx2 node and port creation with the QoS of
+//!   [`shared_types::ServiceSpec`], publishers that stamp the header and wake the next stage;
+//! - [`stats`]: loop-time and lateness histograms and deadline-miss counters that never
+//!   allocate while recording;
+//! - [`heartbeat`]: the liveness sample every stage sends to the supervisor;
+//! - [`cli`]: the arguments every stage process takes.
+
+pub mod cli;
+pub mod clock;
+pub mod heartbeat;
+pub mod placement;
+pub mod ports;
+pub mod signals;
+pub mod stats;
+
+pub use placement::{apply_placement, lock_memory, PlacementOutcome};

@@ -1,0 +1,258 @@
+//! iceoryx2 nodes and ports with the QoS of [`shared_types::ServiceSpec`].
+//!
+//! Every sample travels on a publish-subscribe service and wakes the next stage through
+//! the event service of the same name. Everything here is created before a loop starts;
+//! in the loop, `publish` loans, writes, sends and notifies without allocating.
+
+use core::time::Duration;
+
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use shared_types::{Carried, ServiceSpec};
+
+use crate::clock::monotonic_ns;
+
+/// The iceoryx2 service flavour of every EFDS port: inter-process, shared memory.
+pub type Ipc = ipc::Service;
+
+/// A port or node that could not be created or used.
+#[derive(Debug, thiserror::Error)]
+#[error("{action} `{what}`: {detail}")]
+pub struct PortError {
+    /// What was being done (e.g. "cannot create publisher for service").
+    pub action: &'static str,
+    /// The service or node name.
+    pub what: String,
+    /// The underlying iceoryx2 error.
+    pub detail: String,
+}
+
+impl PortError {
+    fn new(action: &'static str, what: &str, detail: impl core::fmt::Debug) -> Self {
+        Self {
+            action,
+            what: what.to_string(),
+            detail: format!("{detail:?}"),
+        }
+    }
+}
+
+/// Quiet iceoryx2's own console logger down to errors (our loops report their own).
+pub fn quiet_iceoryx2_logging() {
+    set_log_level(LogLevel::Error);
+}
+
+/// Create this process's node. iceoryx2's own signal handling is disabled: the runtime's
+/// [`crate::signals::ShutdownFlag`] owns SIGINT/SIGTERM.
+pub fn create_node(name: &str) -> Result<Node<Ipc>, PortError> {
+    let node_name =
+        NodeName::new(name).map_err(|e| PortError::new("invalid node name", name, e))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| PortError::new("cannot create node", name, e))
+}
+
+/// Remove the resources of nodes whose processes died without cleaning up (earlier runs,
+/// SIGKILLed stages). Returns the number of dead nodes cleaned.
+pub fn cleanup_dead_nodes() -> Result<usize, PortError> {
+    let mut cleaned = 0;
+    let mut failures = Vec::new();
+    Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            match view.try_remove_stale_resources() {
+                Ok(()) => cleaned += 1,
+                Err(err) => failures.push(format!("{err:?}")),
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| PortError::new("cannot list nodes", "iceoryx2", e))?;
+    if let Some(first) = failures.first() {
+        eprintln!(
+            "warning: could not clean {} dead iceoryx2 node(s): {first}",
+            failures.len()
+        );
+    }
+    Ok(cleaned)
+}
+
+fn service_name(spec: &ServiceSpec, prefix: &str) -> Result<ServiceName, PortError> {
+    let full = spec.full_name(prefix);
+    ServiceName::new(&full).map_err(|e| PortError::new("invalid service name", &full, e))
+}
+
+/// The publish-subscribe and event services of one sample type, created or opened with
+/// the QoS of its [`ServiceSpec`].
+pub struct SampleService<S: Carried> {
+    name: String,
+    pubsub: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, S, ()>,
+    event: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+}
+
+impl<S: Carried> SampleService<S> {
+    /// Open the services, creating them if they do not exist yet.
+    pub fn open_or_create(node: &Node<Ipc>, prefix: &str) -> Result<Self, PortError> {
+        let spec = S::SERVICE;
+        let name = service_name(&spec, prefix)?;
+        let full = spec.full_name(prefix);
+        let pubsub = node
+            .service_builder(&name)
+            .publish_subscribe::<S>()
+            .max_publishers(spec.max_publishers)
+            .max_subscribers(spec.max_subscribers)
+            .history_size(spec.history_size)
+            .subscriber_max_buffer_size(spec.subscriber_buffer_size)
+            .enable_safe_overflow(true)
+            .max_nodes(32)
+            .open_or_create()
+            .map_err(|e| PortError::new("cannot open publish-subscribe service", &full, e))?;
+        let event = node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(spec.max_notifiers)
+            .max_listeners(spec.max_listeners)
+            .max_nodes(32)
+            .open_or_create()
+            .map_err(|e| PortError::new("cannot open event service", &full, e))?;
+        Ok(Self {
+            name: full,
+            pubsub,
+            event,
+        })
+    }
+
+    /// The full service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// A publisher that stamps headers and wakes the listeners.
+    pub fn publisher(&self) -> Result<SamplePublisher<S>, PortError> {
+        let publisher = self
+            .pubsub
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| PortError::new("cannot create publisher for service", &self.name, e))?;
+        let notifier = self
+            .event
+            .notifier_builder()
+            .create()
+            .map_err(|e| PortError::new("cannot create notifier for service", &self.name, e))?;
+        Ok(SamplePublisher {
+            name: self.name.clone(),
+            publisher,
+            notifier,
+            sequence: 0,
+        })
+    }
+
+    /// A subscriber that can wait for the publisher's wake-up.
+    pub fn subscriber(&self) -> Result<SampleSubscriber<S>, PortError> {
+        let subscriber = self
+            .pubsub
+            .subscriber_builder()
+            .buffer_size(S::SERVICE.subscriber_buffer_size)
+            .create()
+            .map_err(|e| PortError::new("cannot create subscriber for service", &self.name, e))?;
+        let listener = self
+            .event
+            .listener_builder()
+            .create()
+            .map_err(|e| PortError::new("cannot create listener for service", &self.name, e))?;
+        Ok(SampleSubscriber {
+            name: self.name.clone(),
+            subscriber,
+            listener,
+        })
+    }
+}
+
+/// Publishes samples of one type: stamps the sequence, layout version and publish time,
+/// sends, and wakes the next stage.
+pub struct SamplePublisher<S: Carried> {
+    name: String,
+    publisher: Publisher<Ipc, S, ()>,
+    notifier: Notifier<Ipc>,
+    sequence: u32,
+}
+
+impl<S: Carried> SamplePublisher<S> {
+    /// Publish one sample; its header's tick and origin time must already be set.
+    /// Returns the publish time written into the header, monotonic ns.
+    pub fn publish(&mut self, mut sample: S) -> Result<u64, PortError> {
+        self.sequence = self.sequence.wrapping_add(1);
+        let t_publish_ns = monotonic_ns();
+        {
+            let header = sample.header_mut();
+            header.sequence = self.sequence;
+            header.layout_version = S::LAYOUT_VERSION;
+            header.t_publish_ns = t_publish_ns;
+        }
+        let uninit = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| PortError::new("cannot loan a sample on", &self.name, e))?;
+        uninit
+            .write_payload(sample)
+            .send()
+            .map_err(|e| PortError::new("cannot send on", &self.name, e))?;
+        self.notifier
+            .notify()
+            .map_err(|e| PortError::new("cannot notify on", &self.name, e))?;
+        Ok(t_publish_ns)
+    }
+
+    /// The sequence number of the last published sample.
+    pub fn last_sequence(&self) -> u32 {
+        self.sequence
+    }
+}
+
+/// Receives samples of one type and waits for the publisher's wake-up.
+pub struct SampleSubscriber<S: Carried> {
+    name: String,
+    subscriber: Subscriber<Ipc, S, ()>,
+    listener: Listener<Ipc>,
+}
+
+impl<S: Carried> SampleSubscriber<S> {
+    /// Wait until a publisher notified or the timeout passed (rounded up to whole
+    /// milliseconds by epoll: not a clock). Returns the number of notifications; the
+    /// notifications are consumed here, the samples stay to be received.
+    pub fn wait(&self, timeout: Duration) -> Result<u64, PortError> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| PortError::new("cannot wait on", &self.name, e))
+    }
+
+    /// Consume pending notifications without blocking.
+    pub fn clear_notifications(&self) -> Result<u64, PortError> {
+        self.listener
+            .try_wait(|_| {})
+            .map_err(|e| PortError::new("cannot wait on", &self.name, e))
+    }
+
+    /// The next received sample, oldest first; `None` when the buffer is empty.
+    pub fn receive(&self) -> Result<Option<S>, PortError> {
+        self.subscriber
+            .receive()
+            .map(|sample| sample.map(|s| *s))
+            .map_err(|e| PortError::new("cannot receive on", &self.name, e))
+    }
+
+    /// Drain the buffer and return the newest sample, if any.
+    pub fn receive_latest(&self) -> Result<Option<S>, PortError> {
+        let mut latest = None;
+        while let Some(sample) = self.receive()? {
+            latest = Some(sample);
+        }
+        Ok(latest)
+    }
+}
