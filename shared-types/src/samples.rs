@@ -307,6 +307,14 @@ pub struct PlcStatus {
     pub e2e_latency_p99_ns: u64,
     /// Same, maximum, ns.
     pub e2e_latency_max_ns: u64,
+    /// End-to-end latency since plc-udp started, 50th percentile, ns.
+    pub e2e_total_p50_ns: u64,
+    /// Same, 99th percentile, ns.
+    pub e2e_total_p99_ns: u64,
+    /// Same, 99.9th percentile, ns.
+    pub e2e_total_p999_ns: u64,
+    /// Same, maximum, ns.
+    pub e2e_total_max_ns: u64,
     /// Monotonic time the last valid status datagram arrived, ns (0: none yet).
     pub t_last_status_ns: u64,
     /// The PLC's state, [`crate::PlcState`] code.
@@ -318,7 +326,7 @@ pub struct PlcStatus {
     /// The PLC's fault bits.
     pub fault_bits: u32,
 }
-impl_sample!(PlcStatus, 1, 176);
+impl_sample!(PlcStatus, 1, 208);
 
 /// A command of the operator or the supervisor to the watchdog.
 #[repr(C)]
@@ -423,7 +431,7 @@ mod tests {
             core::mem::size_of::<WatchdogStatus>(),
             32 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 4 * 4
         );
-        assert_eq!(core::mem::size_of::<PlcStatus>(), 32 + 6 * 8 + 10 * 8 + 4 * 4);
+        assert_eq!(core::mem::size_of::<PlcStatus>(), 32 + 6 * 8 + 14 * 8 + 4 * 4);
         assert_eq!(core::mem::size_of::<StageHeartbeat>(), 32 + 6 * 8 + 6 * 4);
     }
 

@@ -16,6 +16,7 @@ pub mod cli;
 pub mod clock;
 pub mod heartbeat;
 pub mod placement;
+pub mod relay;
 pub mod ports;
 pub mod signals;
 pub mod stats;
