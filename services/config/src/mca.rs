@@ -1,17 +1,409 @@
-//! Placeholder, replaced by the owner of this section.
+//! `[mca]`: the motion-cueing algorithm (MODELS.md §5, §6).
+//!
+//! Every gain, corner frequency, damping ratio, scale and limit of the classical
+//! washout of the 3-DOF rig (roll, pitch, heave) is a continuous-time parameter here;
+//! the MCA discretises the filters itself by the bilinear (Tustin) transform at the
+//! tick period.
+//!
+//! Two parameter sets are documented:
+//!
+//! - [`McaParams::default`] (what `config/default.toml` holds), chosen for this rig:
+//!   the second-order filters of the dissertation's Table 3.18 (k_f, ω_n, ζ) for the
+//!   tilt-coordination low-passes and the roll/pitch-rate high-passes; a heave channel
+//!   of our own (Table 3.18's vertical filter, ω_n = 0.72 rad/s, would need about 0.9 m
+//!   of heave for a 0.5 g vertical step, the rig has ±0.175 m of stroke shared with
+//!   roll and pitch), sized so that a 0.5 g vertical step peaks at about 25 mm inside
+//!   the 30 mm heave limit.
+//! - [`McaParams::dissertation`], the discrete filters printed as eq. 3.83–3.89 read back
+//!   into their continuous parameters (MODELS.md §6): first-order tilt low-passes
+//!   ω = 1/0.7 rad/s (longitudinal) and 0.2 rad/s (lateral), a first-order pitch-rate
+//!   high-pass ω = 2/0.3 rad/s, second-order high-passes ω = 1 rad/s, ζ = 1 for the
+//!   accelerations (MCA 2). Where the print is garbled (roll rate eq. 3.88, vertical
+//!   eq. 3.89) the legible part is used, see the function's doc.
+//!
+//! The signal flow (MCA 1, Fig. 3.58): the longitudinal and lateral specific force are
+//! scaled and low-passed, turned into tilt angles by `asin(f/g)` (argument capped at
+//! `tilt_max_specific_force_g`, angle capped at `max_tilt_deg`), and rate-limited to the
+//! perception thresholds; the vehicle roll and pitch rates are scaled, high-passed and
+//! integrated into onset angles added to the tilt; the vertical specific force minus g is
+//! scaled, high-passed (second order), washed out (first-order high-pass) and integrated
+//! twice into heave, limited to `heave_limit_m`. MCA 2 (Fig. 3.59) adds the high-passed
+//! longitudinal and lateral specific force to pitch and roll as `f_hp/g` radians.
 
 use serde::Deserialize;
 
-use crate::ConfigError;
+use crate::{check, ConfigError};
 
-/// Placeholder.
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+/// Which classical motion-cueing algorithm runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum McaAlgorithm {
+    /// MCA 1 (Fig. 3.58): tilt coordination + high-passed roll/pitch rates + heave.
+    Mca1,
+    /// MCA 2 (Fig. 3.59): MCA 1 plus the high-frequency longitudinal and lateral specific
+    /// force coupled into pitch and roll.
+    Mca2,
+}
+
+impl McaAlgorithm {
+    /// The config name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            McaAlgorithm::Mca1 => "mca1",
+            McaAlgorithm::Mca2 => "mca2",
+        }
+    }
+}
+
+/// `[mca]`. Filter orders are 1 or 2; a first-order section ignores its `_damping`.
+/// Scales are dimensionless gains applied before the filter of their channel.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct McaParams {}
+pub struct McaParams {
+    /// `"mca1"` or `"mca2"`.
+    pub algorithm: McaAlgorithm,
+
+    /// Gain on the longitudinal specific force f_x before its tilt low-pass.
+    pub tilt_longitudinal_scale: f64,
+    /// Order (1 or 2) of the longitudinal tilt low-pass.
+    pub tilt_longitudinal_lp_order: u32,
+    /// Corner (natural) frequency of the longitudinal tilt low-pass, rad/s.
+    pub tilt_longitudinal_lp_omega_rad_s: f64,
+    /// Damping ratio of the longitudinal tilt low-pass (order 2 only).
+    pub tilt_longitudinal_lp_damping: f64,
+    /// Gain on the lateral specific force f_y before its tilt low-pass.
+    pub tilt_lateral_scale: f64,
+    /// Order (1 or 2) of the lateral tilt low-pass.
+    pub tilt_lateral_lp_order: u32,
+    /// Corner (natural) frequency of the lateral tilt low-pass, rad/s.
+    pub tilt_lateral_lp_omega_rad_s: f64,
+    /// Damping ratio of the lateral tilt low-pass (order 2 only).
+    pub tilt_lateral_lp_damping: f64,
+    /// Cap on the `asin` argument of the tilt coordination, in g (the 0.5 g rule of
+    /// ch. 3.3.2 against the Aubert effect).
+    pub tilt_max_specific_force_g: f64,
+    /// Rate limit of the roll tilt, °/s (roll perception threshold, Table 3.17: 3 °/s).
+    pub tilt_roll_rate_limit_deg_s: f64,
+    /// Rate limit of the pitch tilt, °/s (pitch perception threshold, Table 3.17: 3.6 °/s).
+    pub tilt_pitch_rate_limit_deg_s: f64,
+    /// Cap on the tilt and on the total roll and pitch the MCA outputs, ° (the rig: ±7°).
+    pub max_tilt_deg: f64,
+
+    /// Gain on the vehicle roll rate p before its high-pass.
+    pub roll_rate_scale: f64,
+    /// Order (1 or 2) of the roll-rate high-pass. Order 2 washes a sustained rate out to
+    /// zero angle; order 1 leaves `scale·p/ω` behind.
+    pub roll_rate_hp_order: u32,
+    /// Corner (natural) frequency of the roll-rate high-pass, rad/s.
+    pub roll_rate_hp_omega_rad_s: f64,
+    /// Damping ratio of the roll-rate high-pass (order 2 only).
+    pub roll_rate_hp_damping: f64,
+    /// Gain on the vehicle pitch rate q before its high-pass.
+    pub pitch_rate_scale: f64,
+    /// Order (1 or 2) of the pitch-rate high-pass.
+    pub pitch_rate_hp_order: u32,
+    /// Corner (natural) frequency of the pitch-rate high-pass, rad/s.
+    pub pitch_rate_hp_omega_rad_s: f64,
+    /// Damping ratio of the pitch-rate high-pass (order 2 only).
+    pub pitch_rate_hp_damping: f64,
+
+    /// Gain on the vertical specific force minus g before the heave high-pass.
+    pub heave_scale: f64,
+    /// Natural frequency of the second-order heave high-pass, rad/s.
+    pub heave_hp_omega_rad_s: f64,
+    /// Damping ratio of the second-order heave high-pass.
+    pub heave_hp_damping: f64,
+    /// Corner frequency of the first-order washout after the heave high-pass, rad/s; it
+    /// makes the doubly integrated heave return to zero under a sustained acceleration.
+    pub heave_washout_omega_rad_s: f64,
+    /// Heave limit about neutral, m (the rest of the ±0.175 m stroke is left for ±7° of
+    /// roll and pitch: 1.1 m × sin 7° ≈ 0.134 m at the front actuators).
+    pub heave_limit_m: f64,
+
+    /// MCA 2: gain of the high-passed longitudinal specific force coupled into pitch.
+    pub hf_longitudinal_scale: f64,
+    /// MCA 2: natural frequency of the second-order longitudinal high-pass, rad/s.
+    pub hf_longitudinal_hp_omega_rad_s: f64,
+    /// MCA 2: damping ratio of the second-order longitudinal high-pass.
+    pub hf_longitudinal_hp_damping: f64,
+    /// MCA 2: gain of the high-passed lateral specific force coupled into roll.
+    pub hf_lateral_scale: f64,
+    /// MCA 2: natural frequency of the second-order lateral high-pass, rad/s.
+    pub hf_lateral_hp_omega_rad_s: f64,
+    /// MCA 2: damping ratio of the second-order lateral high-pass.
+    pub hf_lateral_hp_damping: f64,
+    /// MCA 2: rate limit of the coupled high-frequency angle, °/s (below the watchdog's
+    /// 30 °/s rate limit, so that an acceleration step does not make the platform jump).
+    pub hf_rate_limit_deg_s: f64,
+}
+
+impl Default for McaParams {
+    fn default() -> Self {
+        Self {
+            algorithm: McaAlgorithm::Mca1,
+            // Table 3.18, longitudinal acceleration: k_f 0.2, ω_n 0.54, ζ 1.
+            tilt_longitudinal_scale: 0.2,
+            tilt_longitudinal_lp_order: 2,
+            tilt_longitudinal_lp_omega_rad_s: 0.54,
+            tilt_longitudinal_lp_damping: 1.0,
+            // Table 3.18, lateral acceleration: k_f 0.25, ω_n 0.63, ζ 1.5.
+            tilt_lateral_scale: 0.25,
+            tilt_lateral_lp_order: 2,
+            tilt_lateral_lp_omega_rad_s: 0.63,
+            tilt_lateral_lp_damping: 1.5,
+            tilt_max_specific_force_g: 0.5,
+            tilt_roll_rate_limit_deg_s: 3.0,
+            tilt_pitch_rate_limit_deg_s: 3.6,
+            max_tilt_deg: 7.0,
+            // Table 3.18, roll angle: k_f 0.2, ω_n 0.6, ζ 1.
+            roll_rate_scale: 0.2,
+            roll_rate_hp_order: 2,
+            roll_rate_hp_omega_rad_s: 0.6,
+            roll_rate_hp_damping: 1.0,
+            // Table 3.18, pitch angle: k_f 0.2, ω_n 1, ζ 1.91.
+            pitch_rate_scale: 0.2,
+            pitch_rate_hp_order: 2,
+            pitch_rate_hp_omega_rad_s: 1.0,
+            pitch_rate_hp_damping: 1.91,
+            // k_f and ζ from Table 3.18's vertical acceleration (0.3, 1.1); ω_n and the
+            // washout ours, for the heave workspace.
+            heave_scale: 0.3,
+            heave_hp_omega_rad_s: 5.0,
+            heave_hp_damping: 1.1,
+            heave_washout_omega_rad_s: 2.0,
+            heave_limit_m: 0.03,
+            // eq. 3.83 / 3.86: second-order high-pass ω = 1 rad/s, ζ = 1; the gains of the
+            // tilt channels.
+            hf_longitudinal_scale: 0.2,
+            hf_longitudinal_hp_omega_rad_s: 1.0,
+            hf_longitudinal_hp_damping: 1.0,
+            hf_lateral_scale: 0.25,
+            hf_lateral_hp_omega_rad_s: 1.0,
+            hf_lateral_hp_damping: 1.0,
+            hf_rate_limit_deg_s: 15.0,
+        }
+    }
+}
 
 impl McaParams {
+    /// The dissertation's printed discrete filters (eq. 3.83–3.89 at T = 1 ms) as
+    /// continuous parameters, with Table 3.18's gains k_f as the scales:
+    ///
+    /// - tilt low-passes: first order, ω = 1/0.7 rad/s longitudinal (eq. 3.84), 0.2 rad/s
+    ///   lateral (eq. 3.87);
+    /// - pitch-rate high-pass: first order, ω = 2/0.3 rad/s (eq. 3.85); a sustained pitch
+    ///   rate then leaves `0.2·q/ω` of pitch behind (real pitch rates are not sustained);
+    /// - roll-rate high-pass (eq. 3.88, garbled): its legible numerator is that of the
+    ///   second-order high-pass ω = 1 rad/s, ζ = 1 of eq. 3.83, taken whole;
+    /// - heave high-pass (eq. 3.89, garbled): its legible poles z = 0.9934 and 0.9986 are
+    ///   s = −2/0.3 and −1/0.7, taken as the second-order high-pass with those poles
+    ///   (ω_n = √(2/0.3 · 1/0.7), ζ = (2/0.3 + 1/0.7)/(2ω_n)); the washout (not printed) and
+    ///   the limits are the defaults';
+    /// - MCA 2 high-passes: second order, ω = 1 rad/s, ζ = 1 (eq. 3.83, 3.86).
+    pub fn dissertation() -> Self {
+        let pitch_rate_corner_rad_s: f64 = 2.0 / 0.3;
+        let longitudinal_corner_rad_s = 1.0 / 0.7;
+        let heave_omega_rad_s = (pitch_rate_corner_rad_s * longitudinal_corner_rad_s).sqrt();
+        Self {
+            tilt_longitudinal_lp_order: 1,
+            tilt_longitudinal_lp_omega_rad_s: longitudinal_corner_rad_s,
+            tilt_lateral_lp_order: 1,
+            tilt_lateral_lp_omega_rad_s: 0.2,
+            roll_rate_hp_order: 2,
+            roll_rate_hp_omega_rad_s: 1.0,
+            roll_rate_hp_damping: 1.0,
+            pitch_rate_hp_order: 1,
+            pitch_rate_hp_omega_rad_s: pitch_rate_corner_rad_s,
+            heave_hp_omega_rad_s: heave_omega_rad_s,
+            heave_hp_damping: (pitch_rate_corner_rad_s + longitudinal_corner_rad_s)
+                / (2.0 * heave_omega_rad_s),
+            ..Self::default()
+        }
+    }
+
+    /// The tilt cap in radians.
+    pub fn max_tilt_rad(&self) -> f64 {
+        self.max_tilt_deg.to_radians()
+    }
+
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        Ok(())
+        const MAX_OMEGA_RAD_S: f64 = 1000.0;
+        const MAX_DAMPING: f64 = 10.0;
+        const MAX_SCALE: f64 = 2.0;
+        for (key, order) in [
+            (
+                "mca.tilt_longitudinal_lp_order",
+                self.tilt_longitudinal_lp_order,
+            ),
+            ("mca.tilt_lateral_lp_order", self.tilt_lateral_lp_order),
+            ("mca.roll_rate_hp_order", self.roll_rate_hp_order),
+            ("mca.pitch_rate_hp_order", self.pitch_rate_hp_order),
+        ] {
+            check::int_in_range(key, i64::from(order), 1, 2)?;
+        }
+        for (key, scale) in [
+            ("mca.tilt_longitudinal_scale", self.tilt_longitudinal_scale),
+            ("mca.tilt_lateral_scale", self.tilt_lateral_scale),
+            ("mca.roll_rate_scale", self.roll_rate_scale),
+            ("mca.pitch_rate_scale", self.pitch_rate_scale),
+            ("mca.heave_scale", self.heave_scale),
+            ("mca.hf_longitudinal_scale", self.hf_longitudinal_scale),
+            ("mca.hf_lateral_scale", self.hf_lateral_scale),
+        ] {
+            check::in_range(key, scale, 0.0, MAX_SCALE)?;
+        }
+        for (key, omega_rad_s) in [
+            (
+                "mca.tilt_longitudinal_lp_omega_rad_s",
+                self.tilt_longitudinal_lp_omega_rad_s,
+            ),
+            (
+                "mca.tilt_lateral_lp_omega_rad_s",
+                self.tilt_lateral_lp_omega_rad_s,
+            ),
+            (
+                "mca.roll_rate_hp_omega_rad_s",
+                self.roll_rate_hp_omega_rad_s,
+            ),
+            (
+                "mca.pitch_rate_hp_omega_rad_s",
+                self.pitch_rate_hp_omega_rad_s,
+            ),
+            ("mca.heave_hp_omega_rad_s", self.heave_hp_omega_rad_s),
+            (
+                "mca.heave_washout_omega_rad_s",
+                self.heave_washout_omega_rad_s,
+            ),
+            (
+                "mca.hf_longitudinal_hp_omega_rad_s",
+                self.hf_longitudinal_hp_omega_rad_s,
+            ),
+            (
+                "mca.hf_lateral_hp_omega_rad_s",
+                self.hf_lateral_hp_omega_rad_s,
+            ),
+        ] {
+            check::above(key, omega_rad_s, 0.0, MAX_OMEGA_RAD_S)?;
+        }
+        for (key, damping) in [
+            (
+                "mca.tilt_longitudinal_lp_damping",
+                self.tilt_longitudinal_lp_damping,
+            ),
+            ("mca.tilt_lateral_lp_damping", self.tilt_lateral_lp_damping),
+            ("mca.roll_rate_hp_damping", self.roll_rate_hp_damping),
+            ("mca.pitch_rate_hp_damping", self.pitch_rate_hp_damping),
+            ("mca.heave_hp_damping", self.heave_hp_damping),
+            (
+                "mca.hf_longitudinal_hp_damping",
+                self.hf_longitudinal_hp_damping,
+            ),
+            ("mca.hf_lateral_hp_damping", self.hf_lateral_hp_damping),
+        ] {
+            check::above(key, damping, 0.0, MAX_DAMPING)?;
+        }
+        check::above(
+            "mca.tilt_max_specific_force_g",
+            self.tilt_max_specific_force_g,
+            0.0,
+            0.5,
+        )?;
+        check::above(
+            "mca.tilt_roll_rate_limit_deg_s",
+            self.tilt_roll_rate_limit_deg_s,
+            0.0,
+            30.0,
+        )?;
+        check::above(
+            "mca.tilt_pitch_rate_limit_deg_s",
+            self.tilt_pitch_rate_limit_deg_s,
+            0.0,
+            30.0,
+        )?;
+        // 30°: beyond it the subjective vertical is distorted (ch. 3.3.2).
+        check::above("mca.max_tilt_deg", self.max_tilt_deg, 0.0, 30.0)?;
+        check::above("mca.heave_limit_m", self.heave_limit_m, 0.0, 1.0)?;
+        check::above(
+            "mca.hf_rate_limit_deg_s",
+            self.hf_rate_limit_deg_s,
+            0.0,
+            90.0,
+        )
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct SectionFile {
+        mca: McaParams,
+    }
+
+    #[test]
+    fn section_file_equals_the_defaults() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sections/mca.toml");
+        let text = std::fs::read_to_string(path).expect("config/sections/mca.toml is readable");
+        let file: SectionFile = toml::from_str(&text).expect("the [mca] section parses");
+        assert_eq!(file.mca, McaParams::default());
+    }
+
+    #[test]
+    fn both_parameter_sets_are_valid() {
+        McaParams::default().validate().expect("defaults are valid");
+        McaParams::dissertation()
+            .validate()
+            .expect("dissertation set is valid");
+    }
+
+    #[test]
+    fn dissertation_heave_poles_are_the_printed_ones() {
+        // The poles of s² + 2ζω s + ω² must be −2/0.3 and −1/0.7 (eq. 3.89's denominator).
+        let params = McaParams::dissertation();
+        let (omega, zeta) = (params.heave_hp_omega_rad_s, params.heave_hp_damping);
+        let root = (zeta * zeta - 1.0).sqrt();
+        let fast = omega * (zeta + root);
+        let slow = omega * (zeta - root);
+        assert!((fast - 2.0 / 0.3).abs() < 1e-12, "{fast}");
+        assert!((slow - 1.0 / 0.7).abs() < 1e-12, "{slow}");
+    }
+
+    #[test]
+    fn wrong_order_is_named() {
+        let params = McaParams {
+            roll_rate_hp_order: 3,
+            ..McaParams::default()
+        };
+        let err = params.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("mca.roll_rate_hp_order") && err.contains('3'),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn tilt_argument_above_half_g_is_rejected() {
+        let params = McaParams {
+            tilt_max_specific_force_g: 0.6,
+            ..McaParams::default()
+        };
+        let err = params.validate().unwrap_err().to_string();
+        assert!(err.contains("mca.tilt_max_specific_force_g"), "{err}");
+    }
+
+    #[test]
+    fn algorithm_parses_and_unknown_key_is_named() {
+        let file: SectionFile = toml::from_str("[mca]\nalgorithm = \"mca2\"\n").unwrap();
+        assert_eq!(file.mca.algorithm, McaAlgorithm::Mca2);
+        assert_eq!(file.mca.algorithm.as_str(), "mca2");
+        let err = toml::from_str::<SectionFile>("[mca]\nheave_limit = 0.1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("heave_limit"), "{err}");
     }
 }

@@ -1,0 +1,962 @@
+//! Discrete filters for motion cueing: first- and second-order sections obtained by the
+//! bilinear (Tustin) transform of their continuous transfer functions, a cascade of
+//! them, a rate limiter and trapezoidal integrators.
+//!
+//! Every section is a direct form II transposed realisation, normalised so that the
+//! leading denominator coefficient is 1:
+//!
+//! ```text
+//! H(z) = (b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)
+//! y = b0·x + s1;   s1 ← b1·x − a1·y + s2;   s2 ← b2·x − a2·y
+//! ```
+//!
+//! The bilinear transform substitutes `s = K·(1 − z⁻¹)/(1 + z⁻¹)` with `K = 2/T`, or,
+//! prewarped at ω_p, `K = ω_p / tan(ω_p·T/2)` so that the discrete and continuous
+//! responses agree exactly at ω_p. Nothing here allocates after construction except
+//! [`Cascade::new`], which takes its sections by value once.
+
+/// A filter that could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FilterError {
+    /// The step is not a finite positive number of seconds.
+    #[error("filter step {step_s} s is not a finite number greater than 0")]
+    InvalidStep {
+        /// The step, s.
+        step_s: f64,
+    },
+    /// A continuous parameter is out of its range.
+    #[error("filter parameter {name} = {value} is not allowed: expected {allowed}")]
+    InvalidParameter {
+        /// Which parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// The prewarp frequency is at or above the Nyquist frequency π/T.
+    #[error("prewarp frequency {prewarp_rad_s} rad/s is not below the Nyquist frequency {nyquist_rad_s} rad/s")]
+    PrewarpAboveNyquist {
+        /// The prewarp frequency, rad/s.
+        prewarp_rad_s: f64,
+        /// π/T, rad/s.
+        nyquist_rad_s: f64,
+    },
+    /// The leading denominator coefficient (after the transform) is zero or not finite.
+    #[error("the filter's denominator is degenerate (leading coefficient {leading})")]
+    DegenerateDenominator {
+        /// The leading coefficient found.
+        leading: f64,
+    },
+}
+
+fn require_step(step_s: f64) -> Result<(), FilterError> {
+    if step_s.is_finite() && step_s > 0.0 {
+        Ok(())
+    } else {
+        Err(FilterError::InvalidStep { step_s })
+    }
+}
+
+fn require_positive(name: &'static str, value: f64) -> Result<(), FilterError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(FilterError::InvalidParameter {
+            name,
+            value,
+            allowed: "a finite number greater than 0",
+        })
+    }
+}
+
+fn require_finite(name: &'static str, values: &[f64]) -> Result<(), FilterError> {
+    match values.iter().find(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(value) => Err(FilterError::InvalidParameter {
+            name,
+            value: *value,
+            allowed: "finite coefficients",
+        }),
+    }
+}
+
+/// The bilinear (Tustin) substitution `s = K·(1 − z⁻¹)/(1 + z⁻¹)` at a step T.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tustin {
+    step_s: f64,
+    k_per_s: f64,
+}
+
+impl Tustin {
+    /// Plain Tustin, `K = 2/T`. `step_s`: the sample period T, s, > 0.
+    pub fn new(step_s: f64) -> Result<Self, FilterError> {
+        require_step(step_s)?;
+        Ok(Self {
+            step_s,
+            k_per_s: 2.0 / step_s,
+        })
+    }
+
+    /// Tustin prewarped at `prewarp_rad_s` (0 < ω_p < π/T): `K = ω_p / tan(ω_p·T/2)`, so
+    /// the discrete response at ω_p equals the continuous one at ω_p.
+    pub fn prewarped(step_s: f64, prewarp_rad_s: f64) -> Result<Self, FilterError> {
+        require_step(step_s)?;
+        require_positive("prewarp_rad_s", prewarp_rad_s)?;
+        let nyquist_rad_s = std::f64::consts::PI / step_s;
+        if prewarp_rad_s >= nyquist_rad_s {
+            return Err(FilterError::PrewarpAboveNyquist {
+                prewarp_rad_s,
+                nyquist_rad_s,
+            });
+        }
+        Ok(Self {
+            step_s,
+            k_per_s: prewarp_rad_s / (0.5 * prewarp_rad_s * step_s).tan(),
+        })
+    }
+
+    /// The sample period T, s.
+    pub fn step_s(&self) -> f64 {
+        self.step_s
+    }
+
+    /// The substitution constant K, 1/s.
+    pub fn k_per_s(&self) -> f64 {
+        self.k_per_s
+    }
+}
+
+/// Which band a standard section passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pass {
+    /// Passes DC (gain 1), blocks high frequencies.
+    LowPass,
+    /// Blocks DC, passes high frequencies (gain 1).
+    HighPass,
+}
+
+/// |H(e^{jωT})| of `(Σ b_i z⁻ⁱ)/(Σ a_i z⁻ⁱ)`.
+fn gain_of(b: &[f64], a: &[f64], omega_rad_s: f64, step_s: f64) -> f64 {
+    let phase = omega_rad_s * step_s;
+    let eval = |c: &[f64]| {
+        c.iter()
+            .enumerate()
+            .fold((0.0_f64, 0.0_f64), |(re, im), (i, coefficient)| {
+                // The index is at most 2, exactly representable.
+                let angle = -(i as f64) * phase;
+                (
+                    re + coefficient * angle.cos(),
+                    im + coefficient * angle.sin(),
+                )
+            })
+    };
+    let (num_re, num_im) = eval(b);
+    let (den_re, den_im) = eval(a);
+    num_re.hypot(num_im) / den_re.hypot(den_im)
+}
+
+/// A first-order section `(b0 + b1 z⁻¹)/(1 + a1 z⁻¹)`, direct form II transposed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FirstOrder {
+    b: [f64; 2],
+    a1: f64,
+    state: f64,
+}
+
+impl FirstOrder {
+    /// The standard section `ω/(s + ω)` (low-pass) or `s/(s + ω)` (high-pass), corner
+    /// `omega_rad_s` > 0, discretised by `tustin`.
+    pub fn new(pass: Pass, omega_rad_s: f64, tustin: Tustin) -> Result<Self, FilterError> {
+        require_positive("omega_rad_s", omega_rad_s)?;
+        let numerator = match pass {
+            Pass::LowPass => [0.0, omega_rad_s],
+            Pass::HighPass => [1.0, 0.0],
+        };
+        Self::from_continuous(numerator, [1.0, omega_rad_s], tustin)
+    }
+
+    /// `(n[0]·s + n[1]) / (d[0]·s + d[1])` discretised by `tustin`.
+    pub fn from_continuous(
+        numerator: [f64; 2],
+        denominator: [f64; 2],
+        tustin: Tustin,
+    ) -> Result<Self, FilterError> {
+        require_finite("numerator", &numerator)?;
+        require_finite("denominator", &denominator)?;
+        let k = tustin.k_per_s();
+        let [n1, n0] = numerator;
+        let [d1, d0] = denominator;
+        Self::from_discrete([n1 * k + n0, n0 - n1 * k], [d1 * k + d0, d0 - d1 * k])
+    }
+
+    /// `(b[0] + b[1] z⁻¹)/(a[0] + a[1] z⁻¹)`, normalised by a[0] ≠ 0.
+    pub fn from_discrete(b: [f64; 2], a: [f64; 2]) -> Result<Self, FilterError> {
+        require_finite("b", &b)?;
+        require_finite("a", &a)?;
+        let leading = a[0];
+        if leading == 0.0 || !(a[1] / leading).is_finite() {
+            return Err(FilterError::DegenerateDenominator { leading });
+        }
+        Ok(Self {
+            b: [b[0] / leading, b[1] / leading],
+            a1: a[1] / leading,
+            state: 0.0,
+        })
+    }
+
+    /// One sample in, one out.
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let y = self.b[0] * x + self.state;
+        self.state = self.b[1] * x - self.a1 * y;
+        y
+    }
+
+    /// Back to rest (zero state).
+    pub fn reset(&mut self) {
+        self.state = 0.0;
+    }
+
+    /// [b0, b1].
+    pub fn numerator(&self) -> [f64; 2] {
+        self.b
+    }
+
+    /// [1, a1].
+    pub fn denominator(&self) -> [f64; 2] {
+        [1.0, self.a1]
+    }
+
+    /// The pole, z = −a1.
+    pub fn pole(&self) -> f64 {
+        -self.a1
+    }
+
+    /// True when the pole is strictly inside the unit circle.
+    pub fn is_stable(&self) -> bool {
+        self.a1.abs() < 1.0
+    }
+
+    /// Gain at DC, H(z = 1).
+    pub fn dc_gain(&self) -> f64 {
+        (self.b[0] + self.b[1]) / (1.0 + self.a1)
+    }
+
+    /// Gain at the Nyquist frequency, H(z = −1).
+    pub fn nyquist_gain(&self) -> f64 {
+        (self.b[0] - self.b[1]) / (1.0 - self.a1)
+    }
+
+    /// |H(e^{jωT})| at `omega_rad_s` for the sample period `step_s`.
+    pub fn gain_at(&self, omega_rad_s: f64, step_s: f64) -> f64 {
+        gain_of(&self.b, &self.denominator(), omega_rad_s, step_s)
+    }
+}
+
+/// A second-order section `(b0 + b1 z⁻¹ + b2 z⁻²)/(1 + a1 z⁻¹ + a2 z⁻²)`, direct form II
+/// transposed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SecondOrder {
+    b: [f64; 3],
+    a: [f64; 2],
+    state: [f64; 2],
+}
+
+impl SecondOrder {
+    /// The standard section `ω²/(s² + 2ζωs + ω²)` (low-pass) or `s²/(s² + 2ζωs + ω²)`
+    /// (high-pass), natural frequency `omega_rad_s` > 0, damping ratio `damping` > 0,
+    /// discretised by `tustin`.
+    pub fn new(
+        pass: Pass,
+        omega_rad_s: f64,
+        damping: f64,
+        tustin: Tustin,
+    ) -> Result<Self, FilterError> {
+        require_positive("omega_rad_s", omega_rad_s)?;
+        require_positive("damping", damping)?;
+        let omega_sq = omega_rad_s * omega_rad_s;
+        let numerator = match pass {
+            Pass::LowPass => [0.0, 0.0, omega_sq],
+            Pass::HighPass => [1.0, 0.0, 0.0],
+        };
+        Self::from_continuous(
+            numerator,
+            [1.0, 2.0 * damping * omega_rad_s, omega_sq],
+            tustin,
+        )
+    }
+
+    /// `(n[0]·s² + n[1]·s + n[2]) / (d[0]·s² + d[1]·s + d[2])` discretised by `tustin`.
+    pub fn from_continuous(
+        numerator: [f64; 3],
+        denominator: [f64; 3],
+        tustin: Tustin,
+    ) -> Result<Self, FilterError> {
+        require_finite("numerator", &numerator)?;
+        require_finite("denominator", &denominator)?;
+        let k = tustin.k_per_s();
+        let k_sq = k * k;
+        // Multiply through by (1 + z⁻¹)²: s² → K²(1 − z⁻¹)², s → K(1 − z⁻²), 1 → (1 + z⁻¹)².
+        let transform = |[c2, c1, c0]: [f64; 3]| {
+            [
+                c2 * k_sq + c1 * k + c0,
+                2.0 * (c0 - c2 * k_sq),
+                c2 * k_sq - c1 * k + c0,
+            ]
+        };
+        Self::from_discrete(transform(numerator), transform(denominator))
+    }
+
+    /// `(b[0] + b[1] z⁻¹ + b[2] z⁻²)/(a[0] + a[1] z⁻¹ + a[2] z⁻²)`, normalised by a[0] ≠ 0.
+    pub fn from_discrete(b: [f64; 3], a: [f64; 3]) -> Result<Self, FilterError> {
+        require_finite("b", &b)?;
+        require_finite("a", &a)?;
+        let leading = a[0];
+        let a_norm = [a[1] / leading, a[2] / leading];
+        if leading == 0.0 || !a_norm.iter().all(|c| c.is_finite()) {
+            return Err(FilterError::DegenerateDenominator { leading });
+        }
+        Ok(Self {
+            b: [b[0] / leading, b[1] / leading, b[2] / leading],
+            a: a_norm,
+            state: [0.0; 2],
+        })
+    }
+
+    /// One sample in, one out.
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let y = self.b[0] * x + self.state[0];
+        self.state[0] = self.b[1] * x - self.a[0] * y + self.state[1];
+        self.state[1] = self.b[2] * x - self.a[1] * y;
+        y
+    }
+
+    /// Back to rest (zero state).
+    pub fn reset(&mut self) {
+        self.state = [0.0; 2];
+    }
+
+    /// [b0, b1, b2].
+    pub fn numerator(&self) -> [f64; 3] {
+        self.b
+    }
+
+    /// [1, a1, a2].
+    pub fn denominator(&self) -> [f64; 3] {
+        [1.0, self.a[0], self.a[1]]
+    }
+
+    /// True when both poles are strictly inside the unit circle (Jury: |a2| < 1,
+    /// |a1| < 1 + a2).
+    pub fn is_stable(&self) -> bool {
+        let [a1, a2] = self.a;
+        a2.abs() < 1.0 && a1.abs() < 1.0 + a2
+    }
+
+    /// Gain at DC, H(z = 1).
+    pub fn dc_gain(&self) -> f64 {
+        (self.b[0] + self.b[1] + self.b[2]) / (1.0 + self.a[0] + self.a[1])
+    }
+
+    /// Gain at the Nyquist frequency, H(z = −1).
+    pub fn nyquist_gain(&self) -> f64 {
+        (self.b[0] - self.b[1] + self.b[2]) / (1.0 - self.a[0] + self.a[1])
+    }
+
+    /// |H(e^{jωT})| at `omega_rad_s` for the sample period `step_s`.
+    pub fn gain_at(&self, omega_rad_s: f64, step_s: f64) -> f64 {
+        gain_of(&self.b, &self.denominator(), omega_rad_s, step_s)
+    }
+}
+
+/// A first- or second-order section.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Section {
+    /// A first-order section.
+    First(FirstOrder),
+    /// A second-order section.
+    Second(SecondOrder),
+}
+
+impl Section {
+    /// A standard low- or high-pass section of `order` 1 or 2 (`damping` is used by
+    /// order 2 only).
+    pub fn standard(
+        pass: Pass,
+        order: u32,
+        omega_rad_s: f64,
+        damping: f64,
+        tustin: Tustin,
+    ) -> Result<Self, FilterError> {
+        match order {
+            1 => Ok(Section::First(FirstOrder::new(pass, omega_rad_s, tustin)?)),
+            2 => Ok(Section::Second(SecondOrder::new(
+                pass,
+                omega_rad_s,
+                damping,
+                tustin,
+            )?)),
+            _ => Err(FilterError::InvalidParameter {
+                name: "order",
+                value: f64::from(order),
+                allowed: "1 or 2",
+            }),
+        }
+    }
+
+    /// One sample in, one out.
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        match self {
+            Section::First(section) => section.step(x),
+            Section::Second(section) => section.step(x),
+        }
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        match self {
+            Section::First(section) => section.reset(),
+            Section::Second(section) => section.reset(),
+        }
+    }
+
+    /// True when every pole is strictly inside the unit circle.
+    pub fn is_stable(&self) -> bool {
+        match self {
+            Section::First(section) => section.is_stable(),
+            Section::Second(section) => section.is_stable(),
+        }
+    }
+
+    /// Gain at DC.
+    pub fn dc_gain(&self) -> f64 {
+        match self {
+            Section::First(section) => section.dc_gain(),
+            Section::Second(section) => section.dc_gain(),
+        }
+    }
+
+    /// Gain at the Nyquist frequency.
+    pub fn nyquist_gain(&self) -> f64 {
+        match self {
+            Section::First(section) => section.nyquist_gain(),
+            Section::Second(section) => section.nyquist_gain(),
+        }
+    }
+
+    /// |H(e^{jωT})| at `omega_rad_s` for the sample period `step_s`.
+    pub fn gain_at(&self, omega_rad_s: f64, step_s: f64) -> f64 {
+        match self {
+            Section::First(section) => section.gain_at(omega_rad_s, step_s),
+            Section::Second(section) => section.gain_at(omega_rad_s, step_s),
+        }
+    }
+}
+
+/// Sections in series: the output of each is the input of the next.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cascade {
+    sections: Vec<Section>,
+}
+
+impl Cascade {
+    /// The sections, applied first to last.
+    pub fn new(sections: Vec<Section>) -> Self {
+        Self { sections }
+    }
+
+    /// One sample in, one out.
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        self.sections
+            .iter_mut()
+            .fold(x, |signal, section| section.step(signal))
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.sections.iter_mut().for_each(Section::reset);
+    }
+
+    /// The sections.
+    pub fn sections(&self) -> &[Section] {
+        &self.sections
+    }
+
+    /// True when every section is stable.
+    pub fn is_stable(&self) -> bool {
+        self.sections.iter().all(Section::is_stable)
+    }
+
+    /// Gain at DC (the product of the sections').
+    pub fn dc_gain(&self) -> f64 {
+        self.sections.iter().map(Section::dc_gain).product()
+    }
+
+    /// Gain at the Nyquist frequency.
+    pub fn nyquist_gain(&self) -> f64 {
+        self.sections.iter().map(Section::nyquist_gain).product()
+    }
+
+    /// |H(e^{jωT})| at `omega_rad_s` for the sample period `step_s`.
+    pub fn gain_at(&self, omega_rad_s: f64, step_s: f64) -> f64 {
+        self.sections
+            .iter()
+            .map(|section| section.gain_at(omega_rad_s, step_s))
+            .product()
+    }
+}
+
+/// Limits how fast its output follows its input: per step the output moves towards the
+/// input by at most `max_rate_per_s · T`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RateLimiter {
+    max_rate_per_s: f64,
+    max_delta: f64,
+    step_s: f64,
+    output: f64,
+    rate_per_s: f64,
+    limited: bool,
+}
+
+impl RateLimiter {
+    /// `max_rate_per_s` > 0 in units of the signal per second; `step_s` the period T, s.
+    /// Starts at 0.
+    pub fn new(max_rate_per_s: f64, step_s: f64) -> Result<Self, FilterError> {
+        require_step(step_s)?;
+        require_positive("max_rate_per_s", max_rate_per_s)?;
+        Ok(Self {
+            max_rate_per_s,
+            max_delta: max_rate_per_s * step_s,
+            step_s,
+            output: 0.0,
+            rate_per_s: 0.0,
+            limited: false,
+        })
+    }
+
+    /// Move towards `x` by at most the rate limit; returns the new output.
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let wanted = x - self.output;
+        let delta = wanted.clamp(-self.max_delta, self.max_delta);
+        self.limited = delta != wanted;
+        let previous = self.output;
+        self.output = previous + delta;
+        self.rate_per_s = (self.output - previous) / self.step_s;
+        self.output
+    }
+
+    /// Back to 0.
+    pub fn reset(&mut self) {
+        self.reset_to(0.0);
+    }
+
+    /// Restart at `value`.
+    pub fn reset_to(&mut self, value: f64) {
+        self.output = value;
+        self.rate_per_s = 0.0;
+        self.limited = false;
+    }
+
+    /// The current output.
+    pub fn output(&self) -> f64 {
+        self.output
+    }
+
+    /// The slope of the last step, (y_k − y_{k−1})/T, per second.
+    pub fn rate_per_s(&self) -> f64 {
+        self.rate_per_s
+    }
+
+    /// True when the last step was limited.
+    pub fn is_limited(&self) -> bool {
+        self.limited
+    }
+
+    /// The rate limit, per second.
+    pub fn max_rate_per_s(&self) -> f64 {
+        self.max_rate_per_s
+    }
+}
+
+/// A trapezoidal integrator: `y_k = y_{k−1} + T/2·(x_k + x_{k−1})` (Tustin of 1/s).
+/// Its output is the exact integral of the input interpolated linearly between samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Integrator {
+    half_step_s: f64,
+    previous_input: f64,
+    output: f64,
+}
+
+impl Integrator {
+    /// `step_s`: the period T, s. Starts at 0 with a previous input of 0.
+    pub fn new(step_s: f64) -> Result<Self, FilterError> {
+        require_step(step_s)?;
+        Ok(Self {
+            half_step_s: 0.5 * step_s,
+            previous_input: 0.0,
+            output: 0.0,
+        })
+    }
+
+    /// Integrate one sample; returns the new output.
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        self.output += self.half_step_s * (x + self.previous_input);
+        self.previous_input = x;
+        self.output
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.previous_input = 0.0;
+        self.output = 0.0;
+    }
+
+    /// The current output.
+    pub fn output(&self) -> f64 {
+        self.output
+    }
+
+    /// The last input (the derivative of the output at the last sample).
+    pub fn previous_input(&self) -> f64 {
+        self.previous_input
+    }
+}
+
+/// Two trapezoidal integrators in series: acceleration → velocity → position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DoubleIntegrator {
+    velocity: Integrator,
+    position: Integrator,
+}
+
+impl DoubleIntegrator {
+    /// `step_s`: the period T, s. Starts at rest.
+    pub fn new(step_s: f64) -> Result<Self, FilterError> {
+        Ok(Self {
+            velocity: Integrator::new(step_s)?,
+            position: Integrator::new(step_s)?,
+        })
+    }
+
+    /// Integrate one acceleration sample; returns the new position.
+    #[inline]
+    pub fn step(&mut self, acceleration: f64) -> f64 {
+        let velocity = self.velocity.step(acceleration);
+        self.position.step(velocity)
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.velocity.reset();
+        self.position.reset();
+    }
+
+    /// The current velocity (first integral).
+    pub fn velocity(&self) -> f64 {
+        self.velocity.output()
+    }
+
+    /// The current position (second integral).
+    pub fn position(&self) -> f64 {
+        self.position.output()
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    const T_S: f64 = 1e-3;
+
+    fn tustin() -> Tustin {
+        Tustin::new(T_S).unwrap()
+    }
+
+    /// `value` rounds to `printed` at the printed number of significant digits.
+    fn matches_printed(value: f64, printed: f64, significant_digits: i32) {
+        let scale = 10f64.powi(significant_digits - 1 - printed.abs().log10().floor() as i32);
+        assert_eq!(
+            (value * scale).round(),
+            (printed * scale).round(),
+            "{value} does not print as {printed}"
+        );
+    }
+
+    #[test]
+    fn eq_3_83_and_3_86_second_order_high_pass() {
+        // (0.999z² − 1.998z + 0.999)/(z² − 1.998z + 0.998): s²/(s² + 2s + 1) at 1 ms.
+        let filter = SecondOrder::new(Pass::HighPass, 1.0, 1.0, tustin()).unwrap();
+        let [b0, b1, b2] = filter.numerator();
+        let [a0, a1, a2] = filter.denominator();
+        matches_printed(b0, 0.999, 3);
+        matches_printed(b1, -1.998, 4);
+        matches_printed(b2, 0.999, 3);
+        assert_eq!(a0, 1.0);
+        matches_printed(a1, -1.998, 4);
+        matches_printed(a2, 0.998, 3);
+    }
+
+    #[test]
+    fn eq_3_84_first_order_low_pass_longitudinal() {
+        // (0.0007138z + 0.0007138)/(z − 0.9986): ω/(s + ω), ω = 1/0.7 rad/s.
+        let filter = FirstOrder::new(Pass::LowPass, 1.0 / 0.7, tustin()).unwrap();
+        let [b0, b1] = filter.numerator();
+        matches_printed(b0, 0.0007138, 4);
+        matches_printed(b1, 0.0007138, 4);
+        matches_printed(filter.denominator()[1], -0.9986, 4);
+    }
+
+    #[test]
+    fn eq_3_85_first_order_high_pass_pitch_rate() {
+        // 0.9967(z − 1)/(z − 0.9934): s/(s + ω), ω = 2/0.3 rad/s.
+        let filter = FirstOrder::new(Pass::HighPass, 2.0 / 0.3, tustin()).unwrap();
+        let [b0, b1] = filter.numerator();
+        matches_printed(b0, 0.9967, 4);
+        matches_printed(b1, -0.9967, 4);
+        matches_printed(filter.denominator()[1], -0.9934, 4);
+    }
+
+    #[test]
+    fn eq_3_87_first_order_low_pass_lateral() {
+        // (9.999e-5z + 9.999e-5)/(z − 0.9998): ω/(s + ω), ω = 0.2 rad/s.
+        let filter = FirstOrder::new(Pass::LowPass, 0.2, tustin()).unwrap();
+        let [b0, b1] = filter.numerator();
+        matches_printed(b0, 9.999e-5, 4);
+        matches_printed(b1, 9.999e-5, 4);
+        matches_printed(filter.denominator()[1], -0.9998, 4);
+    }
+
+    #[test]
+    fn worked_vector_at_100_hz() {
+        // MODELS.md §6 (check): s²/(s + 2.5)² at T = 10 ms.
+        let filter =
+            SecondOrder::new(Pass::HighPass, 2.5, 1.0, Tustin::new(0.01).unwrap()).unwrap();
+        let expected_b = [0.9754610578, -1.950922116, 0.9754610578];
+        let expected_a = [1.0, -1.950617284, 0.9512269471];
+        for (got, want) in filter.numerator().iter().zip(expected_b) {
+            assert!((got - want).abs() < 1e-9, "b: {got} vs {want}");
+        }
+        for (got, want) in filter.denominator().iter().zip(expected_a) {
+            assert!((got - want).abs() < 1e-9, "a: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn dc_and_high_frequency_gains() {
+        for section in [
+            Section::standard(Pass::LowPass, 1, 3.0, 1.0, tustin()).unwrap(),
+            Section::standard(Pass::LowPass, 2, 3.0, 0.7, tustin()).unwrap(),
+        ] {
+            // 1 + a1 + a2 ≈ (ωT)² cancels: ~1e-11 of rounding.
+            assert!((section.dc_gain() - 1.0).abs() < 1e-9);
+            // Tustin maps s = ∞ to z = −1: a low-pass has an exact zero there.
+            assert!(section.nyquist_gain().abs() < 1e-12);
+            assert!(section.is_stable());
+        }
+        for section in [
+            Section::standard(Pass::HighPass, 1, 3.0, 1.0, tustin()).unwrap(),
+            Section::standard(Pass::HighPass, 2, 3.0, 0.7, tustin()).unwrap(),
+        ] {
+            assert!(section.dc_gain().abs() < 1e-12);
+            assert!((section.nyquist_gain() - 1.0).abs() < 1e-12);
+            assert!(section.is_stable());
+        }
+        // The same from the time domain: a long constant input settles at the DC gain.
+        let mut low_pass = SecondOrder::new(Pass::LowPass, 3.0, 0.7, tustin()).unwrap();
+        let mut high_pass = SecondOrder::new(Pass::HighPass, 3.0, 0.7, tustin()).unwrap();
+        let (mut lp, mut hp) = (0.0, 0.0);
+        for _ in 0..20_000 {
+            lp = low_pass.step(2.0);
+            hp = high_pass.step(2.0);
+        }
+        assert!((lp - 2.0).abs() < 1e-9, "{lp}");
+        assert!(hp.abs() < 1e-9, "{hp}");
+        // An alternating input (z = −1) passes the high-pass with gain 1 once settled.
+        let mut high_pass = FirstOrder::new(Pass::HighPass, 3.0, tustin()).unwrap();
+        let mut y = 0.0;
+        for k in 0..20_000 {
+            y = high_pass.step(if k % 2 == 0 { 1.0 } else { -1.0 });
+        }
+        assert!((y.abs() - 1.0).abs() < 1e-9, "{y}");
+    }
+
+    #[test]
+    fn first_order_low_pass_step_response_within_the_bilinear_error_bound() {
+        // Continuous: y(t) = 1 − e^(−t/τ). Tustin treats the step as a ramp over the first
+        // half sample (error ≤ ωT/2 at k = 0) and its pole (1 − x/2)/(1 + x/2), x = ωT,
+        // differs from e^(−x) by at most x³/12 per step.
+        let tau_s = 0.05;
+        let omega = 1.0 / tau_s;
+        let x = omega * T_S;
+        let mut filter = FirstOrder::new(Pass::LowPass, omega, tustin()).unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..2_000 {
+            let t = k as f64 * T_S;
+            let y = filter.step(1.0);
+            let exact = 1.0 - (-t / tau_s).exp();
+            let bound = x / 2.0 + k as f64 * x.powi(3) / 12.0;
+            let error = (y - exact).abs();
+            assert!(error <= bound, "k {k}: error {error} > bound {bound}");
+            worst = worst.max(error);
+        }
+        // The bound is not vacuous: the first-sample error is nearly x/2.
+        assert!(worst > 0.9 * x / 2.0, "{worst}");
+    }
+
+    #[test]
+    fn prewarping_matches_the_continuous_gain_at_the_prewarp_frequency() {
+        // A coarse step makes the warping visible: ω = 200 rad/s at T = 10 ms (ωT = 2).
+        let step_s = 0.01;
+        let omega = 200.0;
+        let warped = Tustin::prewarped(step_s, omega).unwrap();
+        let plain = Tustin::new(step_s).unwrap();
+        // First-order low-pass: |H(jω)| = 1/√2 at its corner.
+        let prewarped_lp = FirstOrder::new(Pass::LowPass, omega, warped).unwrap();
+        let plain_lp = FirstOrder::new(Pass::LowPass, omega, plain).unwrap();
+        let half_power = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((prewarped_lp.gain_at(omega, step_s) - half_power).abs() < 1e-12);
+        assert!((plain_lp.gain_at(omega, step_s) - half_power).abs() > 0.05);
+        // Second-order high-pass: |H(jω_n)| = 1/(2ζ).
+        let zeta = 0.3;
+        let prewarped_hp = SecondOrder::new(Pass::HighPass, omega, zeta, warped).unwrap();
+        assert!((prewarped_hp.gain_at(omega, step_s) - 1.0 / (2.0 * zeta)).abs() < 1e-12);
+        assert!(matches!(
+            Tustin::prewarped(step_s, 400.0),
+            Err(FilterError::PrewarpAboveNyquist { .. })
+        ));
+    }
+
+    #[test]
+    fn from_continuous_reproduces_the_standard_sections() {
+        // A general biquad written out by hand equals the standard constructor.
+        let (omega, zeta) = (4.0, 0.8);
+        let general = SecondOrder::from_continuous(
+            [0.0, 0.0, omega * omega],
+            [1.0, 2.0 * zeta * omega, omega * omega],
+            tustin(),
+        )
+        .unwrap();
+        // MODELS.md §6 closed form: low-pass b = ω²·[1, 2, 1]/a0.
+        let k = 2.0 / T_S;
+        let a0 = k * k + 2.0 * zeta * omega * k + omega * omega;
+        let b0 = omega * omega / a0;
+        let [g0, g1, g2] = general.numerator();
+        assert!((g0 - b0).abs() < 1e-15 && (g1 - 2.0 * b0).abs() < 1e-15);
+        assert!((g2 - b0).abs() < 1e-15);
+        let a1 = 2.0 * (omega * omega - k * k) / a0;
+        let a2 = (k * k - 2.0 * zeta * omega * k + omega * omega) / a0;
+        let [_, d1, d2] = general.denominator();
+        assert!((d1 - a1).abs() < 1e-14 && (d2 - a2).abs() < 1e-14);
+    }
+
+    #[test]
+    fn reset_returns_to_rest() {
+        let mut filter = SecondOrder::new(Pass::HighPass, 1.0, 1.0, tustin()).unwrap();
+        let first = filter.step(1.0);
+        filter.step(5.0);
+        filter.reset();
+        assert_eq!(filter.step(1.0), first);
+        let mut cascade = Cascade::new(vec![
+            Section::standard(Pass::HighPass, 2, 1.0, 1.0, tustin()).unwrap(),
+            Section::standard(Pass::LowPass, 1, 2.0, 1.0, tustin()).unwrap(),
+        ]);
+        let first = cascade.step(1.0);
+        cascade.step(3.0);
+        cascade.reset();
+        assert_eq!(cascade.step(1.0), first);
+    }
+
+    #[test]
+    fn cascade_of_two_first_order_sections_equals_their_product() {
+        // ω1/(s + ω1) · ω2/(s + ω2) = ω1ω2/(s² + (ω1 + ω2)s + ω1ω2), and Tustin of a
+        // product is the product of the Tustins.
+        let (w1, w2) = (2.0, 7.0);
+        let mut cascade = Cascade::new(vec![
+            Section::standard(Pass::LowPass, 1, w1, 1.0, tustin()).unwrap(),
+            Section::standard(Pass::LowPass, 1, w2, 1.0, tustin()).unwrap(),
+        ]);
+        let mut single =
+            SecondOrder::from_continuous([0.0, 0.0, w1 * w2], [1.0, w1 + w2, w1 * w2], tustin())
+                .unwrap();
+        for k in 0..5_000 {
+            let x = (k as f64 * 0.013).sin() + if k > 100 { 1.0 } else { 0.0 };
+            let (a, b) = (cascade.step(x), single.step(x));
+            // Two realisations of the same H(z) round differently: ~1e-12 found.
+            assert!((a - b).abs() < 1e-10, "k {k}: {a} vs {b}");
+        }
+        assert!((cascade.dc_gain() - 1.0).abs() < 1e-9);
+        assert!(cascade.is_stable());
+    }
+
+    #[test]
+    fn rate_limiter_ramps_at_its_limit_then_follows() {
+        let rate = 0.5;
+        let mut limiter = RateLimiter::new(rate, T_S).unwrap();
+        // A unit step takes 1/0.5 = 2 s = 2000 steps.
+        for k in 1..=2_000 {
+            let y = limiter.step(1.0);
+            assert!((y - k as f64 * rate * T_S).abs() < 1e-12, "k {k}: {y}");
+            assert!(limiter.is_limited() || k == 2_000);
+            assert!((limiter.rate_per_s() - rate).abs() < 1e-9);
+        }
+        assert!((limiter.output() - 1.0).abs() < 1e-12);
+        let y = limiter.step(1.0 + 1e-4);
+        assert!(!limiter.is_limited());
+        assert!((y - (1.0 + 1e-4)).abs() < 1e-15);
+        limiter.reset();
+        assert_eq!(limiter.output(), 0.0);
+        assert!(RateLimiter::new(0.0, T_S).is_err());
+    }
+
+    #[test]
+    fn trapezoidal_integrators_against_closed_forms() {
+        // Input a·t (starting from 0, so the start is continuous): trapezoid is exact for a
+        // linear input, v = a t²/2; integrating that quadratic, the trapezoid rule
+        // overestimates by exactly t·T²·v''/12 = a·t·T²/12: p = a t³/6 + a t T²/12.
+        let a = 3.0;
+        let mut double = DoubleIntegrator::new(T_S).unwrap();
+        for k in 0..=3_000 {
+            let t = k as f64 * T_S;
+            let p = double.step(a * t);
+            let v = double.velocity();
+            assert!((v - a * t * t / 2.0).abs() < 1e-12, "k {k}: v {v}");
+            let exact = a * t.powi(3) / 6.0 + a * t * T_S * T_S / 12.0;
+            assert!((p - exact).abs() < 1e-12, "k {k}: p {p} vs {exact}");
+            assert_eq!(p, double.position());
+        }
+        let mut single = Integrator::new(T_S).unwrap();
+        for k in 0..=1_000 {
+            let t = k as f64 * T_S;
+            let y = single.step((2.0 * t).sin());
+            // ∫sin(2t) = (1 − cos 2t)/2; trapezoid error ≤ t·T²·max|f''|/12 = t·T²·4/12.
+            let exact = (1.0 - (2.0 * t).cos()) / 2.0;
+            assert!(
+                (y - exact).abs() <= t * T_S * T_S / 3.0 + 1e-15,
+                "k {k}: {y}"
+            );
+        }
+        single.reset();
+        assert_eq!(single.output(), 0.0);
+    }
+
+    #[test]
+    fn bad_parameters_are_refused() {
+        assert!(Tustin::new(0.0).is_err());
+        assert!(Tustin::new(f64::NAN).is_err());
+        assert!(FirstOrder::new(Pass::LowPass, -1.0, tustin()).is_err());
+        assert!(SecondOrder::new(Pass::LowPass, 1.0, 0.0, tustin()).is_err());
+        assert!(Section::standard(Pass::LowPass, 3, 1.0, 1.0, tustin()).is_err());
+        assert!(matches!(
+            FirstOrder::from_discrete([1.0, 0.0], [0.0, 1.0]),
+            Err(FilterError::DegenerateDenominator { .. })
+        ));
+        assert!(SecondOrder::from_discrete([1.0, 0.0, 0.0], [1.0, f64::NAN, 0.0]).is_err());
+    }
+}
