@@ -6,7 +6,7 @@
 
 use core::time::Duration;
 
-use iceoryx2::node::Node;
+pub use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;

@@ -1,1 +1,460 @@
-fn main() {}
+//! `supervisor`: the binary a user starts. It checks the config and the machine, creates
+//! the services, starts every process (and plc-sim when the PLC is simulated), watches
+//! their liveness, and on SIGINT/SIGTERM, on `--duration` elapsed or when a process dies,
+//! orders the platform parked and waits for it before it stops everything and reports.
+
+mod children;
+mod report;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::Parser;
+use efds_config::Config;
+use efds_runtime::clock::monotonic_ns;
+use efds_runtime::ports::{
+    cleanup_dead_nodes, create_node, quiet_iceoryx2_logging, Ipc, SamplePublisher,
+    SampleService, SampleSubscriber,
+};
+use efds_runtime::signals::ShutdownFlag;
+use efds_runtime::ports::Node;
+use shared_types::{
+    ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
+    PlatformPose, PlcState, PlcStatus, SampleHeader, StageHeartbeat, StageId, VehicleMotion,
+    WatchdogState, WatchdogStatus,
+};
+
+use children::{Child, ChildSpec};
+use report::{ProcessReport, RunReport};
+
+/// Start the EFDS motion pipeline and run it.
+#[derive(Debug, Parser)]
+#[command(name = "supervisor", version, about)]
+struct Args {
+    /// The config file (TOML). Without it, the built-in defaults (= config/default.toml).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Run for this long, then park and stop; without it, run until SIGINT/SIGTERM.
+    #[arg(long, value_name = "SECS")]
+    duration: Option<f64>,
+    /// Write a JSON report of the run to this file.
+    #[arg(long, value_name = "FILE.json")]
+    report: Option<PathBuf>,
+    /// Override `[pipeline] service_prefix` (several pipelines on one machine).
+    #[arg(long, value_name = "PREFIX")]
+    prefix: Option<String>,
+    /// Where the stage binaries are; default: beside this binary.
+    #[arg(long, value_name = "DIR")]
+    bin_dir: Option<PathBuf>,
+    /// Print no status line each second (the summary is still printed).
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The stage processes, downstream first so that every subscriber exists before its
+/// publisher starts.
+const STAGES: [StageId; 6] = [
+    StageId::PlcUdp,
+    StageId::Watchdog,
+    StageId::Ik,
+    StageId::Mca,
+    StageId::Vehicle,
+    StageId::Input,
+];
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("supervisor: error: {err:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The ports the supervisor holds: it creates every service so that they live as long as
+/// the run, and it listens to the status of the pipeline.
+struct Ports {
+    _services: Vec<Box<dyn std::any::Any>>,
+    operator: SamplePublisher<OperatorCommand>,
+    heartbeats: SampleSubscriber<StageHeartbeat>,
+    watchdog: SampleSubscriber<WatchdogStatus>,
+    plc: SampleSubscriber<PlcStatus>,
+}
+
+fn open_ports(node: &Node<Ipc>, prefix: &str) -> anyhow::Result<Ports> {
+    let mut services: Vec<Box<dyn std::any::Any>> = Vec::new();
+    services.push(Box::new(SampleService::<DriverInput>::open_or_create(node, prefix)?));
+    services.push(Box::new(SampleService::<VehicleMotion>::open_or_create(node, prefix)?));
+    services.push(Box::new(SampleService::<PlatformPose>::open_or_create(node, prefix)?));
+    services.push(Box::new(SampleService::<ActuatorCommand>::open_or_create(node, prefix)?));
+    services.push(Box::new(SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?));
+    let operator = SampleService::<OperatorCommand>::open_or_create(node, prefix)?;
+    let heartbeats = SampleService::<StageHeartbeat>::open_or_create(node, prefix)?;
+    let watchdog = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?;
+    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?;
+    let ports = Ports {
+        operator: operator.publisher()?,
+        heartbeats: heartbeats.subscriber()?,
+        watchdog: watchdog.subscriber()?,
+        plc: plc.subscriber()?,
+        _services: Vec::new(),
+    };
+    services.push(Box::new(operator));
+    services.push(Box::new(heartbeats));
+    services.push(Box::new(watchdog));
+    services.push(Box::new(plc));
+    Ok(Ports {
+        _services: services,
+        ..ports
+    })
+}
+
+/// The latest of everything the pipeline reports.
+#[derive(Default)]
+struct Observed {
+    heartbeats: [Option<StageHeartbeat>; 6],
+    heartbeat_seen: [Option<Instant>; 6],
+    watchdog: Option<WatchdogStatus>,
+    plc: Option<PlcStatus>,
+}
+
+impl Observed {
+    fn poll(&mut self, ports: &Ports) -> anyhow::Result<()> {
+        while let Some(beat) = ports.heartbeats.receive()? {
+            if let Some(slot) = stage_index(beat.stage) {
+                self.heartbeats[slot] = Some(beat);
+                self.heartbeat_seen[slot] = Some(Instant::now());
+            }
+        }
+        ports.heartbeats.clear_notifications()?;
+        if let Some(status) = ports.watchdog.receive_latest()? {
+            self.watchdog = Some(status);
+        }
+        ports.watchdog.clear_notifications()?;
+        if let Some(status) = ports.plc.receive_latest()? {
+            self.plc = Some(status);
+        }
+        ports.plc.clear_notifications()?;
+        Ok(())
+    }
+
+    fn heartbeat(&self, stage: StageId) -> Option<&StageHeartbeat> {
+        stage_index(stage.code()).and_then(|i| self.heartbeats[i].as_ref())
+    }
+
+    fn watchdog_state(&self) -> Option<WatchdogState> {
+        self.watchdog.and_then(|s| WatchdogState::from_code(s.state))
+    }
+
+    fn plc_state(&self) -> Option<PlcState> {
+        self.plc.and_then(|s| PlcState::from_code(s.plc_state))
+    }
+}
+
+fn stage_index(code: u32) -> Option<usize> {
+    let index = code as usize;
+    (index < 6).then_some(index)
+}
+
+fn send_operator(ports: &mut Ports, kind: OperatorCommandKind) -> anyhow::Result<()> {
+    let now_ns = monotonic_ns();
+    ports.operator.publish(OperatorCommand {
+        header: SampleHeader::for_sample::<OperatorCommand>(0, now_ns),
+        command: kind.code(),
+        reserved: 0,
+    })?;
+    Ok(())
+}
+
+fn check_machine(config: &Config) -> anyhow::Result<()> {
+    let cpus = efds_runtime::placement::online_cpu_count();
+    for (name, placement) in config.placement.all() {
+        if placement.cpu >= 0 && placement.cpu as usize >= cpus {
+            bail!(
+                "config key `placement.{name}.cpu` = {} is not allowed: this machine has CPUs 0 to {} (or -1 for unpinned)",
+                placement.cpu,
+                cpus - 1
+            );
+        }
+    }
+    let mut addresses = vec![("plc.host_address", config.plc.host_socket_addr()?)];
+    if config.plc.simulated {
+        addresses.push(("plc.plc_address", config.plc.plc_socket_addr()?));
+    }
+    for (key, address) in addresses {
+        std::net::UdpSocket::bind(address).with_context(|| {
+            format!("config key `{key}` = {address}: cannot bind this UDP address (in use by another process, or not an address of this machine)")
+        })?;
+    }
+    Ok(())
+}
+
+fn binary_dir(args: &Args) -> anyhow::Result<PathBuf> {
+    if let Some(dir) = &args.bin_dir {
+        return Ok(dir.clone());
+    }
+    let exe = std::env::current_exe().context("cannot find the supervisor's own path")?;
+    exe.parent()
+        .map(Path::to_path_buf)
+        .context("the supervisor's path has no directory")
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    let args = Args::parse();
+    let mut config = efds_runtime::cli::load_config(args.config.as_deref(), args.prefix.as_deref())?;
+    if let Some(duration) = args.duration {
+        if !(duration.is_finite() && duration > 0.0) {
+            bail!("--duration {duration}: expected a positive number of seconds");
+        }
+    }
+    // One prefix for every child, also when the default comes from the config.
+    let prefix = config.pipeline.service_prefix.clone();
+    config.pipeline.service_prefix = prefix.clone();
+    check_machine(&config)?;
+    let bin_dir = binary_dir(&args)?;
+    let mut specs: Vec<ChildSpec> = Vec::new();
+    if config.plc.simulated {
+        specs.push(ChildSpec::plc_sim(&bin_dir, args.config.as_deref())?);
+    }
+    for stage in STAGES {
+        specs.push(ChildSpec::stage(&bin_dir, stage, args.config.as_deref(), &prefix)?);
+    }
+
+    let shutdown = ShutdownFlag::install().context("cannot install SIGINT/SIGTERM handlers")?;
+    quiet_iceoryx2_logging();
+    let placement = efds_runtime::apply_placement("supervisor", &config.placement.supervisor);
+    let node = create_node(&format!("supervisor-{}", std::process::id()))?;
+    let cleaned = cleanup_dead_nodes()?;
+    if cleaned > 0 {
+        eprintln!("supervisor: cleaned up {cleaned} dead iceoryx2 node(s) of an earlier run");
+    }
+    let mut ports = open_ports(&node, &prefix)?;
+    let mut observed = Observed::default();
+
+    let started = Instant::now();
+    let mut children: Vec<Child> = Vec::new();
+    for spec in specs {
+        match spec.spawn() {
+            Ok(child) => children.push(child),
+            Err(err) => {
+                stop_children(&mut children);
+                return Err(err);
+            }
+        }
+    }
+    let mut stop_reason = wait_until_ready(&config, &ports, &mut observed, &mut children, &shutdown)?;
+    if stop_reason.is_none() && config.supervisor.auto_start {
+        send_operator(&mut ports, OperatorCommandKind::Start)?;
+    }
+    let run_started = Instant::now();
+    let mut next_status = Instant::now() + Duration::from_secs(1);
+    let mut last_vehicle_loops = 0u64;
+    while stop_reason.is_none() {
+        std::thread::sleep(Duration::from_millis(20));
+        observed.poll(&ports)?;
+        if shutdown.requested() {
+            stop_reason = Some("SIGINT/SIGTERM".to_string());
+        } else if args.duration.is_some_and(|d| run_started.elapsed().as_secs_f64() >= d) {
+            stop_reason = Some("duration elapsed".to_string());
+        } else if let Some(dead) = children.iter_mut().find_map(Child::check_exit) {
+            stop_reason = Some(dead);
+        } else if let Some(stale) = stale_heartbeat(&config, &observed) {
+            stop_reason = Some(stale);
+        }
+        if Instant::now() >= next_status {
+            next_status += Duration::from_secs(1);
+            let loops = observed.heartbeat(StageId::Vehicle).map_or(0, |b| b.loops);
+            if !args.quiet {
+                println!("{}", status_line(run_started.elapsed(), loops - last_vehicle_loops.min(loops), &observed));
+            }
+            last_vehicle_loops = loops;
+        }
+    }
+    let stop_reason = stop_reason.unwrap_or_default();
+    eprintln!("supervisor: stopping ({stop_reason}): parking the platform");
+    let parked = park(&config, &mut ports, &mut observed, &mut children)?;
+    let run_s = run_started.elapsed().as_secs_f64();
+    // Stop upstream first so that nothing new reaches the watchdog while it still runs.
+    stop_children(&mut children);
+    let plc_report = children
+        .iter()
+        .find(|c| c.name == "plc-sim")
+        .and_then(Child::read_report);
+    let report = build_report(run_s, started.elapsed().as_secs_f64(), &stop_reason, parked, &observed, &children, plc_report, placement);
+    println!("{}", report.summary());
+    if let Some(path) = &args.report {
+        report
+            .write(path)
+            .with_context(|| format!("cannot write the report {}", path.display()))?;
+    }
+    let clean = report.clean() && !stop_reason.starts_with("process");
+    Ok(if clean { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+fn wait_until_ready(
+    config: &Config,
+    ports: &Ports,
+    observed: &mut Observed,
+    children: &mut [Child],
+    shutdown: &ShutdownFlag,
+) -> anyhow::Result<Option<String>> {
+    let deadline = Instant::now() + Duration::from_secs_f64(config.supervisor.startup_timeout_s);
+    loop {
+        observed.poll(ports)?;
+        if let Some(dead) = children.iter_mut().find_map(Child::check_exit) {
+            return Ok(Some(dead));
+        }
+        if shutdown.requested() {
+            return Ok(Some("SIGINT/SIGTERM during start-up".into()));
+        }
+        let missing: Vec<&str> = STAGES
+            .iter()
+            .filter(|stage| {
+                observed
+                    .heartbeat(**stage)
+                    .is_none_or(|beat| beat.ready == 0)
+            })
+            .map(|stage| stage.as_str())
+            .collect();
+        if missing.is_empty() {
+            return Ok(None);
+        }
+        if Instant::now() >= deadline {
+            return Ok(Some(format!(
+                "start-up timeout: no ready heartbeat from {} within {} s",
+                missing.join(", "),
+                config.supervisor.startup_timeout_s
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn stale_heartbeat(config: &Config, observed: &Observed) -> Option<String> {
+    let timeout = Duration::from_secs_f64(config.supervisor.heartbeat_timeout_s);
+    STAGES.iter().find_map(|stage| {
+        let seen = stage_index(stage.code()).and_then(|i| observed.heartbeat_seen[i])?;
+        (seen.elapsed() > timeout).then(|| {
+            format!(
+                "process {} sent no heartbeat for {:.1} s (stalled?)",
+                stage.as_str(),
+                seen.elapsed().as_secs_f64()
+            )
+        })
+    })
+}
+
+fn status_line(elapsed: Duration, ticks_last_second: u64, observed: &Observed) -> String {
+    let state = observed.watchdog_state().map_or("-", WatchdogState::as_str);
+    let misses: u64 = observed
+        .heartbeats
+        .iter()
+        .flatten()
+        .map(|b| b.deadline_misses)
+        .sum();
+    let (p50, p99, plc_state, sent) = observed.plc.map_or((0, 0, "-", 0), |p| {
+        (
+            p.e2e_latency_p50_ns,
+            p.e2e_latency_p99_ns,
+            PlcState::from_code(p.plc_state).map_or("?", PlcState::as_str),
+            p.datagrams_sent,
+        )
+    });
+    format!(
+        "t={:6.1}s  state={:<10} tick_rate={:5}/s  deadline_misses={:<5} e2e_p50={:6.1}us e2e_p99={:6.1}us  plc={:<8} sent={}",
+        elapsed.as_secs_f64(),
+        state,
+        ticks_last_second,
+        misses,
+        p50 as f64 / 1e3,
+        p99 as f64 / 1e3,
+        plc_state,
+        sent
+    )
+}
+
+/// Order the platform parked and wait until the watchdog and the PLC say parked.
+fn park(
+    config: &Config,
+    ports: &mut Ports,
+    observed: &mut Observed,
+    children: &mut [Child],
+) -> anyhow::Result<bool> {
+    send_operator(ports, OperatorCommandKind::Park)?;
+    let deadline = Instant::now() + Duration::from_secs_f64(config.supervisor.park_timeout_s);
+    let watchdog_alive = |children: &mut [Child]| {
+        children
+            .iter_mut()
+            .find(|c| c.name == "watchdog")
+            .is_some_and(|c| c.check_exit().is_none())
+    };
+    while Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+        observed.poll(ports)?;
+        let watchdog_done = !watchdog_alive(children)
+            || matches!(
+                observed.watchdog_state(),
+                Some(WatchdogState::Parked | WatchdogState::Fault | WatchdogState::EStop)
+            );
+        let plc_fresh = observed
+            .plc
+            .is_some_and(|p| monotonic_ns().saturating_sub(p.t_last_status_ns) < 200_000_000);
+        let plc_parked = observed.plc_state() == Some(PlcState::Parked) && plc_fresh;
+        if watchdog_done && plc_parked {
+            return Ok(true);
+        }
+    }
+    eprintln!(
+        "supervisor: warning: the platform did not report parked within {} s (watchdog {:?}, PLC {:?})",
+        config.supervisor.park_timeout_s,
+        observed.watchdog_state(),
+        observed.plc_state()
+    );
+    Ok(false)
+}
+
+fn stop_children(children: &mut [Child]) {
+    // Reverse start order: input and vehicle first, plc-udp (which sends a final park)
+    // and plc-sim (which writes its report) last.
+    for child in children.iter_mut().rev() {
+        child.terminate(Duration::from_secs(3));
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_report(
+    run_s: f64,
+    total_s: f64,
+    stop_reason: &str,
+    parked: bool,
+    observed: &Observed,
+    children: &[Child],
+    plc_report: Option<serde_json::Value>,
+    supervisor_placement: efds_runtime::PlacementOutcome,
+) -> RunReport {
+    let processes = children
+        .iter()
+        .map(|child| {
+            let beat = StageId::ALL
+                .iter()
+                .find(|s| s.as_str() == child.name)
+                .and_then(|s| observed.heartbeat(*s));
+            ProcessReport::new(child, beat)
+        })
+        .collect();
+    RunReport {
+        run_s,
+        total_s,
+        stop_reason: stop_reason.to_string(),
+        parked,
+        vehicle: observed.heartbeat(StageId::Vehicle).copied(),
+        watchdog: observed.watchdog,
+        plc_link: observed.plc,
+        plc_report,
+        processes,
+        supervisor_placement,
+    }
+}

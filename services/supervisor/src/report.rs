@@ -1,0 +1,214 @@
+//! The JSON report and the summary printed at the end of a run.
+
+use std::path::Path;
+
+use efds_runtime::PlacementOutcome;
+use serde_json::{json, Value};
+use shared_types::{
+    LimitKind, PlcLinkState, PlcState, PlcStatus, SchedPolicy, StageHeartbeat, TransitionReason,
+    WatchdogState, WatchdogStatus,
+};
+
+use crate::children::Child;
+
+/// One process in the report.
+#[derive(Debug, Clone)]
+pub struct ProcessReport {
+    name: String,
+    pid: u32,
+    exit: String,
+    exited_ok: bool,
+    heartbeat: Option<StageHeartbeat>,
+}
+
+impl ProcessReport {
+    /// From a child and its last heartbeat (stages only).
+    pub fn new(child: &Child, heartbeat: Option<&StageHeartbeat>) -> Self {
+        Self {
+            name: child.name.clone(),
+            pid: child.pid,
+            exit: child.exit_text(),
+            exited_ok: child.exited_ok(),
+            heartbeat: heartbeat.copied(),
+        }
+    }
+
+    fn to_json(&self) -> Value {
+        let mut value = json!({ "name": self.name, "pid": self.pid, "exit": self.exit });
+        if let Some(beat) = &self.heartbeat {
+            value["cpu"] = if beat.cpu >= 0 { json!(beat.cpu) } else { Value::Null };
+            value["policy"] = json!(SchedPolicy::from_code(beat.policy).map_or("?", SchedPolicy::as_str));
+            value["priority"] = json!(beat.priority);
+            value["loops"] = json!(beat.loops);
+            value["deadline_misses"] = json!(beat.deadline_misses);
+            value["loop_time_p99_us"] = json!(us(beat.loop_time_p99_ns));
+            value["loop_time_max_us"] = json!(us(beat.loop_time_max_ns));
+            if beat.lateness_max_ns > 0 {
+                value["timer_lateness_p99_us"] = json!(us(beat.lateness_p99_ns));
+                value["timer_lateness_max_us"] = json!(us(beat.lateness_max_ns));
+            }
+        }
+        value
+    }
+}
+
+fn us(ns: u64) -> f64 {
+    (ns as f64 / 1e3 * 10.0).round() / 10.0
+}
+
+/// Everything the supervisor learned about a run.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// From the start command to the stop decision, s.
+    pub run_s: f64,
+    /// From the first child started to the report, s.
+    pub total_s: f64,
+    /// Why the run stopped.
+    pub stop_reason: String,
+    /// True when the watchdog and the PLC reported parked before the stop.
+    pub parked: bool,
+    /// The vehicle's last heartbeat.
+    pub vehicle: Option<StageHeartbeat>,
+    /// The watchdog's last status.
+    pub watchdog: Option<WatchdogStatus>,
+    /// plc-udp's last status.
+    pub plc_link: Option<PlcStatus>,
+    /// plc-sim's own report, when the PLC was simulated.
+    pub plc_report: Option<Value>,
+    /// Every process.
+    pub processes: Vec<ProcessReport>,
+    /// The supervisor's own placement.
+    pub supervisor_placement: PlacementOutcome,
+}
+
+impl RunReport {
+    fn deadline_misses(&self) -> u64 {
+        self.processes
+            .iter()
+            .filter_map(|p| p.heartbeat.as_ref())
+            .map(|b| b.deadline_misses)
+            .sum()
+    }
+
+    fn ticks(&self) -> u64 {
+        self.vehicle.map_or(0, |b| b.loops)
+    }
+
+    fn plc_violations(&self) -> Option<u64> {
+        self.plc_report
+            .as_ref()
+            .and_then(|r| r.get("violations"))
+            .and_then(Value::as_u64)
+    }
+
+    /// True when the platform parked, every process exited cleanly and the PLC saw no
+    /// violation.
+    pub fn clean(&self) -> bool {
+        self.parked
+            && self.processes.iter().all(|p| p.exited_ok)
+            && self.plc_violations().unwrap_or(0) == 0
+    }
+
+    /// The report as JSON.
+    pub fn to_json(&self) -> Value {
+        let watchdog = self.watchdog.map_or(Value::Null, |w| {
+            let faults: serde_json::Map<String, Value> = LimitKind::ALL
+                .iter()
+                .map(|k| (k.as_str().to_string(), json!(w.limit_hits[k.code() as usize])))
+                .collect();
+            json!({
+                "final_state": WatchdogState::from_code(w.state).map_or("?", WatchdogState::as_str),
+                "last_transition_reason": TransitionReason::from_code(w.reason).map_or("?", TransitionReason::as_str),
+                "fault_limit": LimitKind::from_code(w.fault_limit).map(LimitKind::as_str),
+                "transitions": w.transitions,
+                "commands_received": w.commands_received,
+                "ticks_without_command": w.ticks_without_command,
+                "faults": faults,
+            })
+        });
+        let plc_link = self.plc_link.map_or(Value::Null, |p| {
+            json!({
+                "datagrams_sent": p.datagrams_sent,
+                "status_received": p.status_received,
+                "status_malformed": p.status_malformed,
+                "status_foreign": p.status_foreign,
+                "setpoints_rejected": p.setpoints_rejected,
+                "send_deadline_misses": p.send_deadline_misses,
+                "link_state": PlcLinkState::from_code(p.link_state).map_or("?", PlcLinkState::as_str),
+                "plc_state": PlcState::from_code(p.plc_state).map_or("?", PlcState::as_str),
+            })
+        });
+        let latency = self.plc_link.map_or(Value::Null, |p| {
+            json!({
+                "p50": us(p.e2e_total_p50_ns),
+                "p99": us(p.e2e_total_p99_ns),
+                "p999": us(p.e2e_total_p999_ns),
+                "max": us(p.e2e_total_max_ns),
+            })
+        });
+        let mut plc = self.plc_report.clone().unwrap_or(Value::Null);
+        if plc.is_null() {
+            if let Some(p) = &self.plc_link {
+                // A real PLC: what its status datagrams said.
+                plc = json!({
+                    "final_state": PlcState::from_code(p.plc_state).map_or("?", PlcState::as_str),
+                    "final_strokes_m": &p.actual_stroke_m[..3],
+                });
+            }
+        }
+        let tick_rate_hz = if self.run_s > 0.0 { self.ticks() as f64 / self.total_s.max(self.run_s) } else { 0.0 };
+        let mut processes: Vec<Value> = self.processes.iter().map(ProcessReport::to_json).collect();
+        processes.push(json!({
+            "name": "supervisor",
+            "pid": std::process::id(),
+            "cpu": self.supervisor_placement.cpu,
+            "policy": self.supervisor_placement.policy.as_str(),
+            "priority": self.supervisor_placement.priority,
+            "exit": "ok",
+        }));
+        json!({
+            "duration_s": (self.run_s * 1000.0).round() / 1000.0,
+            "ticks": self.ticks(),
+            "tick_rate_hz": (tick_rate_hz * 10.0).round() / 10.0,
+            "deadline_misses": self.deadline_misses(),
+            "stop_reason": self.stop_reason,
+            "parked": self.parked,
+            "end_to_end_latency_us": latency,
+            "processes": processes,
+            "watchdog": watchdog,
+            "plc_link": plc_link,
+            "plc": plc,
+        })
+    }
+
+    /// Write the JSON report.
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(&self.to_json()).map_err(std::io::Error::other)?;
+        std::fs::write(path, text + "\n")
+    }
+
+    /// The human summary.
+    pub fn summary(&self) -> String {
+        let value = self.to_json();
+        let plc = &value["plc"];
+        let latency = &value["end_to_end_latency_us"];
+        format!(
+            "summary: ran {:.1} s ({}), {} ticks, {} deadline misses; end-to-end latency p50 {} us, p99 {} us, p99.9 {} us, max {} us\n\
+             summary: watchdog {} ; PLC {} with {} datagrams received, {} violations, strokes {} m; platform parked: {}",
+            self.run_s,
+            self.stop_reason,
+            self.ticks(),
+            self.deadline_misses(),
+            latency["p50"],
+            latency["p99"],
+            latency["p999"],
+            latency["max"],
+            value["watchdog"]["final_state"],
+            plc["final_state"],
+            plc["datagrams_received"],
+            plc["violations"],
+            plc["final_strokes_m"],
+            self.parked
+        )
+    }
+}
