@@ -1,1 +1,68 @@
-fn main() {}
+//! `vehicle`: the vehicle model and the pipeline's 1 ms clock. Every tick it sleeps to an
+//! absolute deadline, holds the latest driver input (which comes every 20 ms), steps the
+//! model and publishes the motion at the driver's head, which wakes the MCA.
+
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Parser;
+use efds_runtime::cli::{start_stage, StageArgs};
+use efds_runtime::clock::{monotonic_ns, PeriodicTimer};
+use efds_runtime::heartbeat::HeartbeatSender;
+use efds_runtime::ports::SampleService;
+use efds_runtime::stats::LoopStats;
+use efds_vehicle::VehicleModel;
+use shared_types::{DriverInput, SampleHeader, StageId, VehicleMotion};
+
+/// The EFDS vehicle stage (started by the supervisor).
+#[derive(Debug, Parser)]
+#[command(name = "vehicle", version)]
+struct Args {
+    #[command(flatten)]
+    stage: StageArgs,
+}
+
+fn run() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let context = start_stage(StageId::Vehicle, &args.stage)?;
+    let config = &context.config;
+    let prefix = context.prefix();
+    let mut model = VehicleModel::new(&config.vehicle, config.tick_period_s())
+        .context("cannot set up the vehicle model")?;
+    let input = SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.subscriber()?;
+    let mut motion_out = SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?.publisher()?;
+    let mut heartbeat = HeartbeatSender::new(&context)?;
+    let mut stats = LoopStats::default();
+    let mut held_input = DriverInput::default();
+    let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
+    let mut timer = PeriodicTimer::new(period_ns, monotonic_ns());
+    heartbeat.maybe_send(monotonic_ns(), 0, &stats, true)?;
+    let stop = || context.shutdown.requested();
+    while !stop() {
+        let tick = timer.wait(&stop);
+        stats.lateness.record_ns(tick.lateness_ns());
+        // Zero-order hold of the 20 ms driver input; the vehicle keeps time by its own
+        // timer and never waits for the input.
+        if let Some(latest) = input.receive_latest()? {
+            held_input = latest;
+        }
+        input.clear_notifications()?;
+        let mut motion = model.step(&held_input);
+        motion.header = SampleHeader::for_sample::<VehicleMotion>(tick.tick, tick.deadline_ns);
+        let published_ns = motion_out.publish(motion)?;
+        stats.record_loop(published_ns.saturating_sub(tick.woke_ns));
+        stats.deadline_misses = timer.deadline_misses();
+        heartbeat.maybe_send(published_ns, tick.tick, &stats, false)?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("vehicle: error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
