@@ -201,7 +201,16 @@ impl Watchdog {
         }
         self.check_freshness(now_ns);
         self.advance_state(now_ns, dt_s);
-        self.output(now_ns)
+        // A step without an accepted command is timed by the watchdog's own clock, so the
+        // setpoint stream's origin times keep advancing while the chain upstream is silent
+        // or refused.
+        let accepted = command.is_some_and(|c| c.header == self.last_header);
+        let t_origin_ns = if accepted {
+            self.last_header.t_origin_ns
+        } else {
+            now_ns
+        };
+        self.output(now_ns, t_origin_ns)
     }
 
     fn apply_operator(&mut self, now_ns: u64, kind: OperatorCommandKind) {
@@ -480,7 +489,7 @@ impl Watchdog {
         }
     }
 
-    fn output(&self, now_ns: u64) -> WatchdogOutput {
+    fn output(&self, now_ns: u64, t_origin_ns: u64) -> WatchdogOutput {
         let n = self.limits.actuator_count;
         let mode = match self.state {
             WatchdogState::Parked => SetpointMode::Park,
@@ -491,7 +500,7 @@ impl Watchdog {
         let mut setpoint = ApprovedSetpoint {
             header: SampleHeader::for_sample::<ApprovedSetpoint>(
                 self.last_header.tick,
-                self.last_header.t_origin_ns,
+                t_origin_ns,
             ),
             mode: mode.code(),
             watchdog_state: self.state.code(),
