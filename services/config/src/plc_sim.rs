@@ -1,17 +1,216 @@
-//! Placeholder, replaced by the owner of this section.
+//! `[plc_sim]`: the PLC simulator `plc-sim`, the independent judge of what plc-udp sends.
+//!
+//! The simulator takes its addresses and datagram format from `[plc]`, the stroke range
+//! from `[platform]`, the nominal datagram period from `pipeline.tick_period_us`; this
+//! section holds its actuator model and the limits it judges the datagram stream by.
+//! The defaults mirror the rig (MODELS.md §1): SEW SL2 linear motors at 1 m/s, the
+//! watchdog's 19.6 m/s² per actuator, a 20 ms position-loop lag, parking at 0.05 m/s.
 
 use serde::Deserialize;
 
-use crate::ConfigError;
+use crate::{check, ConfigError};
 
-/// Placeholder.
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+/// Which time the simulator divides stroke differences by to get speed and acceleration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JudgeTimeBase {
+    /// The difference of the datagrams' `t_origin_ns` (the vehicle ticks they derive
+    /// from); falls back to `nominal` where that difference is not positive and in the
+    /// bare format, which carries no time.
+    Origin,
+    /// The nominal tick period `pipeline.tick_period_us` × the sequence difference.
+    Nominal,
+}
+
+/// `[plc_sim]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct PlcSimParams {}
+pub struct PlcSimParams {
+    /// Time constant of each simulated actuator's first-order lag behind its setpoint, s.
+    pub actuator_time_constant_s: f64,
+    /// Speed limit of the simulated actuators and of the setpoint stream, m/s.
+    pub max_speed_m_s: f64,
+    /// Acceleration limit of the simulated actuators and of the setpoint stream, m/s².
+    pub max_acceleration_m_s2: f64,
+    /// Speed at which the PLC drives to the middle by itself (mode park, comm timeout), m/s.
+    pub parking_speed_m_s: f64,
+    /// Every actuator within this distance of the middle: the state becomes parked, m.
+    pub parked_tolerance_m: f64,
+    /// Without a valid datagram for this long while active, the PLC parks by itself, ms.
+    pub comm_timeout_ms: u32,
+    /// Period of the status datagrams, ms (sent only after the first datagram arrived).
+    pub status_period_ms: u32,
+    /// Relative margin on the speed and acceleration limits before a violation is
+    /// counted (on top of the exact 0.01 mm quantisation allowance), e.g. 0.01 = 1 %.
+    pub limit_tolerance_ratio: f64,
+    /// A switch to mode active with a setpoint farther than this from the actual stroke
+    /// is a jump (a violation), m.
+    pub mode_change_tolerance_m: f64,
+    /// Datagram intervals per half-window of the acceleration estimate (the second
+    /// difference over 2 × this many intervals), so that the 0.01 mm quantisation does
+    /// not swamp it: at 1 ms and 5 intervals its error is at most 0.8 m/s².
+    pub acceleration_window_datagrams: u32,
+    /// The time base of the speed and acceleration checks.
+    pub time_base: JudgeTimeBase,
+}
+
+impl Default for PlcSimParams {
+    fn default() -> Self {
+        Self {
+            actuator_time_constant_s: 0.02,
+            max_speed_m_s: 1.0,
+            max_acceleration_m_s2: 19.6,
+            parking_speed_m_s: 0.05,
+            parked_tolerance_m: 0.0001,
+            comm_timeout_ms: 100,
+            status_period_ms: 10,
+            limit_tolerance_ratio: 0.01,
+            mode_change_tolerance_m: 0.001,
+            acceleration_window_datagrams: 5,
+            time_base: JudgeTimeBase::Origin,
+        }
+    }
+}
 
 impl PlcSimParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        Ok(())
+        check::above(
+            "plc_sim.actuator_time_constant_s",
+            self.actuator_time_constant_s,
+            0.0,
+            10.0,
+        )?;
+        check::above("plc_sim.max_speed_m_s", self.max_speed_m_s, 0.0, 10.0)?;
+        check::above(
+            "plc_sim.max_acceleration_m_s2",
+            self.max_acceleration_m_s2,
+            0.0,
+            10_000.0,
+        )?;
+        check::above(
+            "plc_sim.parking_speed_m_s",
+            self.parking_speed_m_s,
+            0.0,
+            self.max_speed_m_s,
+        )?;
+        check::above(
+            "plc_sim.parked_tolerance_m",
+            self.parked_tolerance_m,
+            0.0,
+            0.01,
+        )?;
+        check::int_in_range(
+            "plc_sim.comm_timeout_ms",
+            i64::from(self.comm_timeout_ms),
+            2,
+            60_000,
+        )?;
+        check::int_in_range(
+            "plc_sim.status_period_ms",
+            i64::from(self.status_period_ms),
+            1,
+            10_000,
+        )?;
+        check::in_range(
+            "plc_sim.limit_tolerance_ratio",
+            self.limit_tolerance_ratio,
+            0.0,
+            1.0,
+        )?;
+        check::in_range(
+            "plc_sim.mode_change_tolerance_m",
+            self.mode_change_tolerance_m,
+            0.0,
+            0.35,
+        )?;
+        check::int_in_range(
+            "plc_sim.acceleration_window_datagrams",
+            i64::from(self.acceleration_window_datagrams),
+            1,
+            100,
+        )
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    fn key_of(err: ConfigError) -> String {
+        match err {
+            ConfigError::Invalid { key, .. } => key,
+            other => panic!("not an invalid value: {other}"),
+        }
+    }
+
+    #[test]
+    fn defaults_are_valid() {
+        PlcSimParams::default().validate().unwrap();
+    }
+
+    #[test]
+    fn parking_faster_than_the_speed_limit_is_rejected() {
+        let params = PlcSimParams {
+            parking_speed_m_s: 1.5,
+            ..PlcSimParams::default()
+        };
+        assert_eq!(
+            key_of(params.validate().unwrap_err()),
+            "plc_sim.parking_speed_m_s"
+        );
+    }
+
+    #[test]
+    fn out_of_range_values_are_named() {
+        let cases: [(PlcSimParams, &str); 4] = [
+            (
+                PlcSimParams {
+                    actuator_time_constant_s: 0.0,
+                    ..PlcSimParams::default()
+                },
+                "plc_sim.actuator_time_constant_s",
+            ),
+            (
+                PlcSimParams {
+                    comm_timeout_ms: 1,
+                    ..PlcSimParams::default()
+                },
+                "plc_sim.comm_timeout_ms",
+            ),
+            (
+                PlcSimParams {
+                    status_period_ms: 0,
+                    ..PlcSimParams::default()
+                },
+                "plc_sim.status_period_ms",
+            ),
+            (
+                PlcSimParams {
+                    acceleration_window_datagrams: 0,
+                    ..PlcSimParams::default()
+                },
+                "plc_sim.acceleration_window_datagrams",
+            ),
+        ];
+        for (params, key) in cases {
+            assert_eq!(key_of(params.validate().unwrap_err()), key);
+        }
+    }
+
+    #[test]
+    fn section_file_parses_to_the_defaults() {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Wrap {
+            plc_sim: PlcSimParams,
+        }
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/sections/plc_sim.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let parsed: Wrap = toml::from_str(&text).unwrap();
+        assert_eq!(parsed.plc_sim, PlcSimParams::default());
+        assert!(toml::from_str::<Wrap>("[plc_sim]\ntime_base = \"wall\"\n").is_err());
     }
 }

@@ -158,7 +158,7 @@ fn run() -> anyhow::Result<()> {
             && now_ns.saturating_sub(last_approved_ns) > park_after_ns
             && now_ns.saturating_sub(last_park_sent_ns) > PARK_REPEAT_NS
         {
-            send_park(&mut link, &guard, last_origin_ns)?;
+            send_park(&mut link, &guard, monotonic_ns())?;
             last_park_sent_ns = now_ns;
         }
         drain_status(&link, &mut receive_buffer, &mut status, now_ns);
@@ -193,7 +193,7 @@ fn run() -> anyhow::Result<()> {
     }
     // Leaving: tell the PLC to park by itself (it would on its communication timeout too).
     if link.datagrams_sent > 0 && link.format == PlcFormat::V1 {
-        send_park(&mut link, &guard, last_origin_ns)?;
+        send_park(&mut link, &guard, monotonic_ns())?;
     }
     Ok(())
 }

@@ -1,0 +1,237 @@
+//! The real-time shell around [`PlcSim`]: a UDP socket and the 1 ms simulation clock.
+//!
+//! The loop never spins: it sleeps until the next step's absolute deadline
+//! (`start + k × 1 ms`, `Instant`), then takes every datagram that arrived meanwhile from
+//! the non-blocking socket, then runs the step. A socket read timeout would be the
+//! obvious way to wait, but Linux keeps `SO_RCVTIMEO` in scheduler ticks: a 0.5 ms
+//! timeout measured 5 to 12 ms on this machine, where `nanosleep` (a high-resolution
+//! timer) wakes within 0.1 ms. The core stamps a datagram with the step it is handed to
+//! anyway, so nothing is lost by reading at step boundaries. A late wake-up is caught up
+//! by running the missed steps at once: simulated time never drifts from real time.
+
+use std::io::ErrorKind;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::sim::{PlcSim, STEP_NS};
+use crate::wire::STATUS_LEN;
+
+/// Largest datagram read; anything longer is truncated to this and counted as a size
+/// error like any other datagram of the wrong size.
+const RECEIVE_BUFFER_LEN: usize = 2048;
+/// Most datagrams taken from the socket before a step (the host sends one per tick).
+const MAX_DATAGRAMS_PER_STEP: usize = 64;
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ExitReason {
+    /// The requested duration passed.
+    Duration,
+    /// SIGINT or SIGTERM (the stop flag).
+    Signal,
+    /// A socket error; the text says which.
+    Error(String),
+}
+
+impl ExitReason {
+    /// The text written to the report.
+    pub fn describe(&self) -> String {
+        match self {
+            ExitReason::Duration => "duration".into(),
+            ExitReason::Signal => "signal".into(),
+            ExitReason::Error(message) => format!("error: {message}"),
+        }
+    }
+}
+
+/// What the shell itself counted.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShellCounters {
+    /// Real time from the start of the loop to its end, s.
+    pub wall_time_s: f64,
+    /// Status datagrams sent.
+    pub status_sent: u64,
+    /// Status datagrams the socket refused to send.
+    pub status_send_errors: u64,
+    /// Receive errors that were survived (ICMP port unreachable reported back).
+    pub receive_errors: u64,
+    /// Simulation steps run more than one step after their deadline (caught up).
+    pub late_steps: u64,
+}
+
+/// The end of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServeOutcome {
+    /// Why it ended.
+    pub exit: ExitReason,
+    /// The shell's counters.
+    pub counters: ShellCounters,
+}
+
+/// Run `sim` on `socket` until `stop` is set, `duration` has passed, or the socket
+/// fails; status datagrams go to `reply_to`.
+pub fn serve(
+    socket: &UdpSocket,
+    sim: &mut PlcSim,
+    reply_to: SocketAddr,
+    duration: Option<Duration>,
+    stop: &AtomicBool,
+) -> ServeOutcome {
+    let step = Duration::from_nanos(STEP_NS);
+    let start = Instant::now();
+    let mut next_step = start + step;
+    let mut counters = ShellCounters {
+        wall_time_s: 0.0,
+        status_sent: 0,
+        status_send_errors: 0,
+        receive_errors: 0,
+        late_steps: 0,
+    };
+    let mut receive_buffer = [0_u8; RECEIVE_BUFFER_LEN];
+    let mut status_buffer = [0_u8; STATUS_LEN];
+    if let Err(err) = socket.set_nonblocking(true) {
+        return ServeOutcome {
+            exit: ExitReason::Error(format!("cannot make the socket non-blocking: {err}")),
+            counters,
+        };
+    }
+    let exit = 'run: loop {
+        if stop.load(Ordering::Relaxed) {
+            break ExitReason::Signal;
+        }
+        let now = Instant::now();
+        if duration.is_some_and(|limit| now.duration_since(start) >= limit) {
+            break ExitReason::Duration;
+        }
+        if next_step > now {
+            std::thread::sleep(next_step - now);
+            continue;
+        }
+        // Bounded, so that a flood cannot starve the clock; the rest waits a step.
+        for _ in 0..MAX_DATAGRAMS_PER_STEP {
+            match socket.recv_from(&mut receive_buffer) {
+                Ok((len, _from)) => {
+                    let datagram = receive_buffer.get(..len).unwrap_or(&receive_buffer);
+                    sim.on_datagram(datagram);
+                }
+                Err(err) => match err.kind() {
+                    ErrorKind::WouldBlock | ErrorKind::TimedOut => break,
+                    ErrorKind::Interrupted => {}
+                    ErrorKind::ConnectionRefused | ErrorKind::ConnectionReset => {
+                        counters.receive_errors += 1;
+                    }
+                    _ => break 'run ExitReason::Error(format!("receive failed: {err}")),
+                },
+            }
+        }
+        while next_step <= now {
+            if now.duration_since(next_step) >= step {
+                counters.late_steps += 1;
+            }
+            if sim.step() {
+                sim.encode_status(&mut status_buffer);
+                match socket.send_to(&status_buffer, reply_to) {
+                    Ok(_) => counters.status_sent += 1,
+                    Err(_) => counters.status_send_errors += 1,
+                }
+            }
+            next_step += step;
+        }
+    };
+    counters.wall_time_s = start.elapsed().as_secs_f64();
+    ServeOutcome { exit, counters }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::sim::{SimSettings, WireFormat};
+    use crate::test_support::{setpoint_v1, status_fields};
+    use crate::wire::{Mode, SETPOINT_LEN};
+
+    #[test]
+    fn loopback_round_trip_with_hand_encoded_datagrams() {
+        let settings = SimSettings {
+            format: WireFormat::V1,
+            actuator_count: 3,
+            stroke_min_m: 0.0,
+            stroke_max_m: 0.35,
+            nominal_period_ns: 1_000_000,
+            params: efds_config::PlcSimParams::default(),
+        };
+        let mut sim = PlcSim::new(settings).unwrap();
+        let plc_socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let plc_address = plc_socket.local_addr().unwrap();
+        let host_socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let host_address = host_socket.local_addr().unwrap();
+        host_socket
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let stop_in_thread = Arc::clone(&stop);
+        let runner = std::thread::spawn(move || {
+            let outcome = serve(&plc_socket, &mut sim, host_address, None, &stop_in_thread);
+            (outcome, sim.report())
+        });
+
+        // 20 active setpoints at the middle (17500), then one with a broken CRC.
+        let sent = 20_u32;
+        for sequence in 1..=sent {
+            let datagram = setpoint_v1(
+                Mode::Active,
+                sequence,
+                u64::from(sequence) * 1_000_000,
+                3,
+                [17_500, 17_500, 17_500, 0, 0, 0],
+            );
+            host_socket.send_to(&datagram, plc_address).unwrap();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let mut broken: [u8; SETPOINT_LEN] = setpoint_v1(Mode::Active, sent + 1, 0, 3, [17_500; 6]);
+        broken[30] ^= 0xFF;
+        host_socket.send_to(&broken, plc_address).unwrap();
+
+        // Read status datagrams until one reports the last accepted sequence.
+        let mut buffer = [0_u8; 64];
+        let mut fields = None;
+        for _ in 0..500 {
+            let (len, from) = host_socket.recv_from(&mut buffer).unwrap();
+            assert_eq!(from, plc_address);
+            assert_eq!(len, STATUS_LEN);
+            let decoded = status_fields(&buffer[..len]);
+            if decoded.last_accepted_sequence == sent {
+                fields = Some(decoded);
+                break;
+            }
+        }
+        let fields = fields.expect("a status with the last sequence");
+        assert_eq!(&buffer[..4], b"EFDT");
+        assert_eq!(fields.version, 1);
+        assert!(fields.crc_ok);
+        // Active, or parking by itself if this shared machine stalled the sender for
+        // 100 ms: either way strokes at the middle within 0.01 mm.
+        assert!(fields.state == 3 || fields.state == 1 || fields.state == 2);
+        assert_eq!(&fields.stroke_units[..3], &[17_500, 17_500, 17_500]);
+        assert_eq!(&fields.stroke_units[3..], &[0, 0, 0]);
+
+        // Give the broken datagram time to arrive before stopping: wait for the next
+        // status after it was sent.
+        host_socket.recv_from(&mut buffer).unwrap();
+        host_socket.recv_from(&mut buffer).unwrap();
+        stop.store(true, Ordering::Relaxed);
+        let (outcome, report) = runner.join().unwrap();
+        assert_eq!(outcome.exit, ExitReason::Signal);
+        assert!(outcome.counters.status_sent >= 1);
+        assert_eq!(report.datagrams_received, u64::from(sent) + 1);
+        assert_eq!(report.datagrams_accepted, u64::from(sent));
+        assert_eq!(report.datagrams_malformed.get("crc"), Some(&1));
+        assert_eq!(report.sequence_errors, 0);
+        assert_eq!(report.violations, 0, "{:?}", report.first_violations);
+    }
+}
