@@ -113,6 +113,7 @@ fn run() -> anyhow::Result<()> {
     let mut last_park_sent_ns = 0u64;
     let mut last_origin_tick = 0u64;
     let mut last_origin_ns = 0u64;
+    let mut datagram_origin_ns = 0u64;
     let mut next_status_ns = 0u64;
     let mut next_window_ns = monotonic_ns() + LATENCY_WINDOW_NS;
     let mut receive_buffer = [0u8; 1500];
@@ -124,7 +125,10 @@ fn run() -> anyhow::Result<()> {
             let started_ns = monotonic_ns();
             match guard.check(started_ns, &sample) {
                 Ok(cleared) => {
-                    link.send(&cleared, sample.header.t_origin_ns)?;
+                    // The datagram's time never goes back: setpoints the watchdog made on
+                    // its own clock while a command was late carry that clock's time.
+                    datagram_origin_ns = datagram_origin_ns.max(sample.header.t_origin_ns);
+                    link.send(&cleared, datagram_origin_ns)?;
                     let sent_ns = monotonic_ns();
                     last_approved_ns = sent_ns;
                     // Latency only for setpoints answering a new vehicle tick (the watchdog
@@ -158,7 +162,8 @@ fn run() -> anyhow::Result<()> {
             && now_ns.saturating_sub(last_approved_ns) > park_after_ns
             && now_ns.saturating_sub(last_park_sent_ns) > PARK_REPEAT_NS
         {
-            send_park(&mut link, &guard, monotonic_ns())?;
+            datagram_origin_ns = datagram_origin_ns.max(now_ns);
+            send_park(&mut link, &guard, datagram_origin_ns)?;
             last_park_sent_ns = now_ns;
         }
         drain_status(&link, &mut receive_buffer, &mut status, now_ns);

@@ -54,17 +54,34 @@ fn pin(process: &str, cpu: i32) -> Option<usize> {
     let Ok(cpu) = usize::try_from(cpu) else {
         return None; // −1: unpinned by choice
     };
-    let available = available_cpus();
-    if !available.contains(&cpu) {
+    let online = online_cpu_count();
+    if cpu >= online {
         eprintln!(
-            "warning: {process}: cannot pin to CPU {cpu}: not in this process's CPUs {available:?}; running unpinned"
+            "warning: {process}: cannot pin to CPU {cpu}: this machine has CPUs 0 to {}; running unpinned",
+            online - 1
         );
         return None;
     }
-    if core_affinity::set_for_current(core_affinity::CoreId { id: cpu }) {
+    // Set the mask directly rather than through core_affinity, whose list of cores is
+    // only the caller's current mask (a child inherits its parent's pinning).
+    if cpu >= 1024 {
+        eprintln!("warning: {process}: CPU {cpu} is beyond CPU_SETSIZE; running unpinned");
+        return None;
+    }
+    // SAFETY: `set` is a valid, zeroed cpu_set_t and `cpu` < 1024 = CPU_SETSIZE, so
+    // CPU_SET writes inside it; sched_setaffinity only reads it.
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc == 0 {
         Some(cpu)
     } else {
-        eprintln!("warning: {process}: the OS refused pinning to CPU {cpu}; running unpinned");
+        let err = std::io::Error::last_os_error();
+        eprintln!(
+            "warning: {process}: the OS refused pinning to CPU {cpu} ({err}; a cpuset may exclude it); running unpinned"
+        );
         None
     }
 }

@@ -7,7 +7,7 @@
 use core::time::Duration;
 
 pub use iceoryx2::node::Node;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -226,17 +226,23 @@ impl<S: Carried> SampleSubscriber<S> {
     /// Wait until a publisher notified or the timeout passed (rounded up to whole
     /// milliseconds by epoll: not a clock). Returns the number of notifications; the
     /// notifications are consumed here, the samples stay to be received.
+    /// A signal (SIGTERM, SIGINT) interrupting the wait is a normal wake-up: the loop then
+    /// sees its stop flag.
     pub fn wait(&self, timeout: Duration) -> Result<u64, PortError> {
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| PortError::new("cannot wait on", &self.name, e))
+        match self.listener.timed_wait(|_| {}, timeout) {
+            Ok(count) => Ok(count),
+            Err(ListenerWaitError::InterruptSignal) => Ok(0),
+            Err(e) => Err(PortError::new("cannot wait on", &self.name, e)),
+        }
     }
 
     /// Consume pending notifications without blocking.
     pub fn clear_notifications(&self) -> Result<u64, PortError> {
-        self.listener
-            .try_wait(|_| {})
-            .map_err(|e| PortError::new("cannot wait on", &self.name, e))
+        match self.listener.try_wait(|_| {}) {
+            Ok(count) => Ok(count),
+            Err(ListenerWaitError::InterruptSignal) => Ok(0),
+            Err(e) => Err(PortError::new("cannot wait on", &self.name, e)),
+        }
     }
 
     /// The next received sample, oldest first; `None` when the buffer is empty.

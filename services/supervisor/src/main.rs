@@ -225,7 +225,6 @@ fn run() -> anyhow::Result<ExitCode> {
 
     let shutdown = ShutdownFlag::install().context("cannot install SIGINT/SIGTERM handlers")?;
     quiet_iceoryx2_logging();
-    let placement = efds_runtime::apply_placement("supervisor", &config.placement.supervisor);
     let node = create_node(&format!("supervisor-{}", std::process::id()))?;
     let cleaned = cleanup_dead_nodes()?;
     if cleaned > 0 {
@@ -245,6 +244,8 @@ fn run() -> anyhow::Result<ExitCode> {
             }
         }
     }
+    // Pinned only now: a child inherits its parent's CPU mask and priority.
+    let placement = efds_runtime::apply_placement("supervisor", &config.placement.supervisor);
     let mut stop_reason = wait_until_ready(&config, &ports, &mut observed, &mut children, &shutdown)?;
     if stop_reason.is_none() && config.supervisor.auto_start {
         send_operator(&mut ports, OperatorCommandKind::Start)?;
@@ -274,9 +275,9 @@ fn run() -> anyhow::Result<ExitCode> {
         }
     }
     let stop_reason = stop_reason.unwrap_or_default();
+    let run_s = run_started.elapsed().as_secs_f64();
     eprintln!("supervisor: stopping ({stop_reason}): parking the platform");
     let parked = park(&config, &mut ports, &mut observed, &mut children)?;
-    let run_s = run_started.elapsed().as_secs_f64();
     // Stop upstream first so that nothing new reaches the watchdog while it still runs.
     stop_children(&mut children);
     let plc_report = children

@@ -82,12 +82,10 @@ pub struct RunReport {
 }
 
 impl RunReport {
+    /// Ticks whose datagram was not sent before the next tick's deadline (end to end;
+    /// each process's own count is in its entry).
     fn deadline_misses(&self) -> u64 {
-        self.processes
-            .iter()
-            .filter_map(|p| p.heartbeat.as_ref())
-            .map(|b| b.deadline_misses)
-            .sum()
+        self.plc_link.map_or(0, |p| p.send_deadline_misses)
     }
 
     fn ticks(&self) -> u64 {
@@ -171,6 +169,7 @@ impl RunReport {
             "ticks": self.ticks(),
             "tick_rate_hz": (tick_rate_hz * 10.0).round() / 10.0,
             "deadline_misses": self.deadline_misses(),
+            "timer_deadline_misses": self.vehicle.map_or(0, |b| b.deadline_misses),
             "stop_reason": self.stop_reason,
             "parked": self.parked,
             "end_to_end_latency_us": latency,

@@ -18,7 +18,9 @@
 //! dropped, except as the restart of a link silent for the comm timeout), the actuator
 //! count, the stroke range, the speed and acceleration the stream implies, a switch to
 //! active away from the actual position, leaving e-stop other than by park, non-zero
-//! reserved fields and origin times that do not increase between active datagrams. An active setpoint with the
+//! reserved fields and origin times that go back between active datagrams (equal times are
+//! allowed: the host may send several setpoints for one tick; the interval is then the
+//! nominal period). An active setpoint with the
 //! wrong count or out of range is not applied (the last one stays); hold, park and
 //! e-stop are obeyed whatever their strokes, because refusing them would be less safe.
 
@@ -140,7 +142,7 @@ pub enum ViolationKind {
     EStopExit,
     /// A reserved word or an unused stroke slot is not 0.
     Reserved,
-    /// `t_origin_ns` did not increase from one active datagram to the next.
+    /// `t_origin_ns` went back from one active datagram to the next.
     OriginTime,
 }
 
@@ -797,7 +799,7 @@ impl PlcSim {
             return;
         };
         if let (Some(now_ns), Some(before_ns)) = (setpoint.t_origin_ns, previous.t_origin_ns) {
-            if now_ns <= before_ns {
+            if now_ns < before_ns {
                 let interval_s = -((before_ns - now_ns) as f64 * 1e-9);
                 self.violation(
                     setpoint,
@@ -1204,7 +1206,7 @@ mod tests {
     }
 
     #[test]
-    fn origin_time_must_increase_between_active_datagrams() {
+    fn origin_time_must_not_go_back_between_active_datagrams() {
         let mut sim = sim();
         let at = |sequence: u32, t_ns: u64| {
             let strokes = [MIDDLE_UNITS, MIDDLE_UNITS, MIDDLE_UNITS, 0, 0, 0];
@@ -1213,11 +1215,11 @@ mod tests {
         sim.on_datagram(&at(1, 5_000_000));
         sim.on_datagram(&at(2, 5_000_000));
         sim.on_datagram(&at(3, 4_000_000));
-        assert_eq!(sim.violations(ViolationKind::OriginTime), 2);
-        assert!((sim.first_violations()[1].value + 0.001).abs() < 1e-12);
+        assert_eq!(sim.violations(ViolationKind::OriginTime), 1);
+        assert!((sim.first_violations()[0].value + 0.001).abs() < 1e-12);
         // Park datagrams may repeat the last tick's time: no violation.
         sim.on_datagram(&setpoint_v1(Mode::Park, 4, 4_000_000, 3, [MIDDLE_UNITS; 6]));
-        assert_eq!(sim.violations(ViolationKind::OriginTime), 2);
+        assert_eq!(sim.violations(ViolationKind::OriginTime), 1);
     }
 
     #[test]
