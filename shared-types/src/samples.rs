@@ -421,17 +421,26 @@ mod tests {
             core::mem::size_of::<VehicleMotion>(),
             32 + 8 + 3 * 3 * 8 + 4 * 8 + 2 * 8 + 3 * 8 + 2 * 4
         );
-        assert_eq!(core::mem::size_of::<PlatformPose>(), 32 + 12 * 8 + 2 * 8 + 2 * 4);
+        assert_eq!(
+            core::mem::size_of::<PlatformPose>(),
+            32 + 12 * 8 + 2 * 8 + 2 * 4
+        );
         assert_eq!(
             core::mem::size_of::<ActuatorCommand>(),
             32 + 12 * 8 + 12 * 8 + 8 + 2 * 4
         );
-        assert_eq!(core::mem::size_of::<ApprovedSetpoint>(), 32 + 12 * 8 + 4 * 4);
+        assert_eq!(
+            core::mem::size_of::<ApprovedSetpoint>(),
+            32 + 12 * 8 + 4 * 4
+        );
         assert_eq!(
             core::mem::size_of::<WatchdogStatus>(),
             32 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 4 * 4
         );
-        assert_eq!(core::mem::size_of::<PlcStatus>(), 32 + 6 * 8 + 14 * 8 + 4 * 4);
+        assert_eq!(
+            core::mem::size_of::<PlcStatus>(),
+            32 + 6 * 8 + 14 * 8 + 4 * 4
+        );
         assert_eq!(core::mem::size_of::<StageHeartbeat>(), 32 + 6 * 8 + 6 * 4);
     }
 

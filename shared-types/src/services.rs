@@ -131,7 +131,10 @@ mod tests {
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), ALL_SERVICES.len());
-        assert_eq!(VEHICLE_MOTION.full_name("efds/test1/"), "efds/test1/vehicle_motion");
+        assert_eq!(
+            VEHICLE_MOTION.full_name("efds/test1/"),
+            "efds/test1/vehicle_motion"
+        );
     }
 
     #[test]

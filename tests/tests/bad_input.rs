@@ -38,7 +38,10 @@ fn a_cpu_that_does_not_exist_is_refused() {
     let output = rig.supervisor(&["--duration", "1"]);
     assert!(!output.status.success());
     let stderr = stderr_of(&output);
-    assert!(stderr.contains("placement.vehicle.cpu") && stderr.contains("999"), "{stderr}");
+    assert!(
+        stderr.contains("placement.vehicle.cpu") && stderr.contains("999"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -57,7 +60,12 @@ fn a_missing_binary_is_named() {
     let rig = TestRig::new("nobin", "");
     let empty = rig.path("empty-bin");
     std::fs::create_dir_all(&empty).expect("mkdir");
-    let output = rig.supervisor(&["--duration", "1", "--bin-dir", empty.to_str().unwrap_or_default()]);
+    let output = rig.supervisor(&[
+        "--duration",
+        "1",
+        "--bin-dir",
+        empty.to_str().unwrap_or_default(),
+    ]);
     assert!(!output.status.success());
     let stderr = stderr_of(&output);
     assert!(stderr.contains("missing binary"), "{stderr}");

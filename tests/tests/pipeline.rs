@@ -15,13 +15,28 @@ fn supervisor_runs_the_pipeline_parks_and_reports() {
     ]);
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "supervisor failed\nstdout:\n{stdout}\nstderr:\n{stderr}");
+    assert!(
+        output.status.success(),
+        "supervisor failed\nstdout:\n{stdout}\nstderr:\n{stderr}"
+    );
     let report = read_json(&report_path);
 
     // Every stage ran as its own process, and every process ended cleanly.
     let processes = report["processes"].as_array().cloned().unwrap_or_default();
-    let names: Vec<&str> = processes.iter().filter_map(|p| p["name"].as_str()).collect();
-    for name in ["input", "vehicle", "mca", "ik", "watchdog", "plc-udp", "plc-sim", "supervisor"] {
+    let names: Vec<&str> = processes
+        .iter()
+        .filter_map(|p| p["name"].as_str())
+        .collect();
+    for name in [
+        "input",
+        "vehicle",
+        "mca",
+        "ik",
+        "watchdog",
+        "plc-udp",
+        "plc-sim",
+        "supervisor",
+    ] {
         assert!(names.contains(&name), "{name} missing from {names:?}");
     }
     let mut pids: Vec<u64> = processes.iter().filter_map(|p| p["pid"].as_u64()).collect();
@@ -43,17 +58,26 @@ fn supervisor_runs_the_pipeline_parks_and_reports() {
     assert!(received >= 5000, "plc-sim received {received} datagrams");
     assert_eq!(plc["violations"].as_u64(), Some(0), "{plc}");
     assert_eq!(plc["final_state"], "parked", "{plc}");
-    let strokes = plc["final_strokes_m"].as_array().cloned().unwrap_or_default();
+    let strokes = plc["final_strokes_m"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
     assert_eq!(strokes.len(), 3, "{plc}");
     for stroke in strokes {
         let stroke = stroke.as_f64().unwrap_or(f64::NAN);
         assert!((stroke - 0.175).abs() < 1e-4, "final stroke {stroke}");
     }
-    assert_eq!(report["watchdog"]["final_state"], "parked", "{}", report["watchdog"]);
+    assert_eq!(
+        report["watchdog"]["final_state"], "parked",
+        "{}",
+        report["watchdog"]
+    );
     assert_eq!(report["parked"], true);
 
     // The platform really moved while active: the watchdog accepted commands.
-    let commands = report["watchdog"]["commands_received"].as_u64().unwrap_or(0);
+    let commands = report["watchdog"]["commands_received"]
+        .as_u64()
+        .unwrap_or(0);
     assert!(commands >= 5000, "watchdog received {commands} commands");
     assert_eq!(report["plc_link"]["setpoints_rejected"].as_u64(), Some(0));
 }

@@ -178,7 +178,9 @@ mod tests {
         let config = Config::from_toml_str(&default_toml(), Path::new("default.toml"))
             .expect("default.toml is valid");
         assert_eq!(config, Config::default());
-        Config::default().validate().expect("built-in defaults are valid");
+        Config::default()
+            .validate()
+            .expect("built-in defaults are valid");
     }
 
     #[test]

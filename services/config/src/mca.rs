@@ -339,7 +339,6 @@ mod tests {
     use super::*;
 
     #[derive(Debug, Deserialize)]
-    #[serde(deny_unknown_fields)]
     struct SectionFile {
         mca: McaParams,
     }
@@ -347,8 +346,8 @@ mod tests {
     #[test]
     fn section_file_equals_the_defaults() {
         let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sections/mca.toml");
-        let text = std::fs::read_to_string(path).expect("config/sections/mca.toml is readable");
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/default.toml");
+        let text = std::fs::read_to_string(path).expect("config/default.toml is readable");
         let file: SectionFile = toml::from_str(&text).expect("the [mca] section parses");
         assert_eq!(file.mca, McaParams::default());
     }

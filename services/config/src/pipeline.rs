@@ -290,7 +290,12 @@ impl Default for SupervisorParams {
 impl SupervisorParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::in_range("supervisor.startup_timeout_s", self.startup_timeout_s, 0.5, 600.0)?;
+        check::in_range(
+            "supervisor.startup_timeout_s",
+            self.startup_timeout_s,
+            0.5,
+            600.0,
+        )?;
         check::in_range("supervisor.park_timeout_s", self.park_timeout_s, 0.5, 600.0)?;
         check::in_range(
             "supervisor.heartbeat_timeout_s",
@@ -312,7 +317,10 @@ mod tests {
             ..PipelineParams::default()
         };
         let err = params.validate().unwrap_err().to_string();
-        assert!(err.contains("pipeline.service_prefix") && err.contains("bad prefix!"), "{err}");
+        assert!(
+            err.contains("pipeline.service_prefix") && err.contains("bad prefix!"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -320,7 +328,10 @@ mod tests {
         let mut placement = PlacementParams::default();
         placement.vehicle.priority = 120;
         let err = placement.validate().unwrap_err().to_string();
-        assert!(err.contains("placement.vehicle.priority") && err.contains("120"), "{err}");
+        assert!(
+            err.contains("placement.vehicle.priority") && err.contains("120"),
+            "{err}"
+        );
     }
 
     #[test]

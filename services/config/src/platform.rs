@@ -117,7 +117,11 @@ impl PlatformParams {
         }
         let n = self.actuator_count();
         check::length("platform.base_joints_m", self.base_joints_m.len(), n)?;
-        check::length("platform.platform_joints_m", self.platform_joints_m.len(), n)?;
+        check::length(
+            "platform.platform_joints_m",
+            self.platform_joints_m.len(),
+            n,
+        )?;
         check::length("platform.revolute_axes", self.revolute_axes.len(), n)?;
         check::length(
             "platform.leg_length_at_zero_stroke_m",
@@ -158,7 +162,12 @@ impl PlatformParams {
             self.stroke_min_m,
             5.0,
         )?;
-        check::above("platform.neutral_height_m", self.neutral_height_m, 0.0, 10.0)?;
+        check::above(
+            "platform.neutral_height_m",
+            self.neutral_height_m,
+            0.0,
+            10.0,
+        )?;
         check::above("platform.link_length_m", self.link_length_m, 0.0, 10.0)?;
         check::all_finite("platform.passive_centre_m", &self.passive_centre_m)
     }
@@ -189,6 +198,9 @@ mod tests {
         let mut params = PlatformParams::default();
         params.base_joints_m.pop();
         let err = params.validate().unwrap_err().to_string();
-        assert!(err.contains("platform.base_joints_m") && err.contains("exactly 3"), "{err}");
+        assert!(
+            err.contains("platform.base_joints_m") && err.contains("exactly 3"),
+            "{err}"
+        );
     }
 }

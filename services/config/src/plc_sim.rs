@@ -202,12 +202,11 @@ mod tests {
     #[test]
     fn section_file_parses_to_the_defaults() {
         #[derive(Deserialize)]
-        #[serde(deny_unknown_fields)]
         struct Wrap {
             plc_sim: PlcSimParams,
         }
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../config/sections/plc_sim.toml");
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/default.toml");
         let text = std::fs::read_to_string(path).unwrap();
         let parsed: Wrap = toml::from_str(&text).unwrap();
         assert_eq!(parsed.plc_sim, PlcSimParams::default());

@@ -393,15 +393,14 @@ mod tests {
     use super::*;
 
     #[derive(Debug, Deserialize)]
-    #[serde(deny_unknown_fields)]
     struct VehicleSection {
         vehicle: VehicleParams,
     }
 
     fn section_toml() -> String {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../config/sections/vehicle.toml");
-        std::fs::read_to_string(path).expect("config/sections/vehicle.toml is readable")
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/default.toml");
+        std::fs::read_to_string(path).expect("config/default.toml is readable")
     }
 
     #[test]

@@ -66,7 +66,12 @@ impl WatchdogParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check::in_range("watchdog.stroke_margin_m", self.stroke_margin_m, 0.0, 1.0)?;
-        check::above("watchdog.max_stroke_speed_m_s", self.max_stroke_speed_m_s, 0.0, 10.0)?;
+        check::above(
+            "watchdog.max_stroke_speed_m_s",
+            self.max_stroke_speed_m_s,
+            0.0,
+            10.0,
+        )?;
         check::above(
             "watchdog.max_stroke_acceleration_m_s2",
             self.max_stroke_acceleration_m_s2,
@@ -80,7 +85,12 @@ impl WatchdogParams {
             1.0e6,
         )?;
         check::above("watchdog.max_tilt_deg", self.max_tilt_deg, 0.0, 45.0)?;
-        check::above("watchdog.max_roll_rate_deg_s", self.max_roll_rate_deg_s, 0.0, 360.0)?;
+        check::above(
+            "watchdog.max_roll_rate_deg_s",
+            self.max_roll_rate_deg_s,
+            0.0,
+            360.0,
+        )?;
         check::above(
             "watchdog.max_pitch_rate_deg_s",
             self.max_pitch_rate_deg_s,
@@ -100,7 +110,12 @@ impl WatchdogParams {
             1,
             10_000,
         )?;
-        check::in_range("watchdog.gross_breach_factor", self.gross_breach_factor, 1.0, 10.0)?;
+        check::in_range(
+            "watchdog.gross_breach_factor",
+            self.gross_breach_factor,
+            1.0,
+            10.0,
+        )?;
         check::in_range("watchdog.soft_start_s", self.soft_start_s, 0.1, 60.0)?;
         check::above(
             "watchdog.parking_speed_m_s",

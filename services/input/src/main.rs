@@ -34,11 +34,17 @@ fn run() -> anyhow::Result<()> {
         ),
         _ => None,
     };
-    let mut core = InputCore::new(&config.input, config.vehicle.steering_ratio, csv_text.as_deref())
-        .context("cannot set up the driver input")?;
+    let mut core = InputCore::new(
+        &config.input,
+        config.vehicle.steering_ratio,
+        csv_text.as_deref(),
+    )
+    .context("cannot set up the driver input")?;
     let prefix = context.prefix();
-    let motion = SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?.subscriber()?;
-    let mut input_out = SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.publisher()?;
+    let motion =
+        SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?.subscriber()?;
+    let mut input_out =
+        SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
     let mut stats = LoopStats::default();
     let period_ns = u64::from(config.pipeline.input_period_ms) * 1_000_000;

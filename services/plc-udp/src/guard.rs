@@ -203,7 +203,12 @@ mod tests {
         LinkGuard::new(&WatchdogParams::default(), &PlatformParams::default(), 1e-3)
     }
 
-    fn setpoint(sequence: u32, t_ns: u64, strokes: [f64; 3], mode: SetpointMode) -> ApprovedSetpoint {
+    fn setpoint(
+        sequence: u32,
+        t_ns: u64,
+        strokes: [f64; 3],
+        mode: SetpointMode,
+    ) -> ApprovedSetpoint {
         let mut sample = ApprovedSetpoint {
             mode: mode.code(),
             actuator_count: 3,
@@ -222,7 +227,12 @@ mod tests {
         let mut g = guard();
         for k in 1..100u32 {
             let s = 0.175 + f64::from(k) * 0.0005; // 0.5 m/s
-            let sample = setpoint(k, u64::from(k) * MS, [s, 0.175, 0.175], SetpointMode::Active);
+            let sample = setpoint(
+                k,
+                u64::from(k) * MS,
+                [s, 0.175, 0.175],
+                SetpointMode::Active,
+            );
             assert!(g.check(u64::from(k) * MS + 100_000, &sample).is_ok(), "{k}");
         }
         assert_eq!(g.total_rejections(), 0);

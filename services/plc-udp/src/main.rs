@@ -10,8 +10,7 @@ use core::time::Duration;
 use efds_config::PlcFormat;
 use efds_plc_udp::guard::{Cleared, LinkGuard};
 use efds_plc_udp::protocol::{
-    decode_status_v1, encode_bare, encode_setpoint_v1, SetpointFrame, BARE_MAX_LEN,
-    SETPOINT_V1_LEN,
+    decode_status_v1, encode_bare, encode_setpoint_v1, SetpointFrame, BARE_MAX_LEN, SETPOINT_V1_LEN,
 };
 use efds_runtime::cli::{start_stage, StageArgs};
 use efds_runtime::clock::monotonic_ns;
@@ -97,8 +96,10 @@ fn run() -> anyhow::Result<()> {
     };
 
     let prefix = context.prefix();
-    let approved = SampleService::<ApprovedSetpoint>::open_or_create(&context.node, prefix)?.subscriber()?;
-    let mut status_publisher = SampleService::<PlcStatus>::open_or_create(&context.node, prefix)?.publisher()?;
+    let approved =
+        SampleService::<ApprovedSetpoint>::open_or_create(&context.node, prefix)?.subscriber()?;
+    let mut status_publisher =
+        SampleService::<PlcStatus>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
     let mut guard = LinkGuard::new(&config.watchdog, &config.platform, config.tick_period_s());
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;

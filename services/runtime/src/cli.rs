@@ -23,17 +23,17 @@ pub struct StageArgs {
 }
 
 /// Load the config named by the arguments (or the defaults) and apply the prefix override.
-pub fn load_config(config: Option<&std::path::Path>, prefix: Option<&str>) -> anyhow::Result<Config> {
+pub fn load_config(
+    config: Option<&std::path::Path>,
+    prefix: Option<&str>,
+) -> anyhow::Result<Config> {
     let mut config = match config {
         Some(path) => Config::load(path)?,
         None => Config::default(),
     };
     if let Some(prefix) = prefix {
         config.pipeline.service_prefix = prefix.to_string();
-        config
-            .pipeline
-            .validate()
-            .context("invalid --prefix")?;
+        config.pipeline.validate().context("invalid --prefix")?;
     }
     Ok(config)
 }

@@ -2,10 +2,10 @@
 
 use shared_types::{SampleHeader, StageHeartbeat, StageId};
 
-use crate::placement::PlacementOutcome;
-use crate::ports::{PortError, SampleService, SamplePublisher};
-use crate::stats::LoopStats;
 use crate::cli::StageContext;
+use crate::placement::PlacementOutcome;
+use crate::ports::{PortError, SamplePublisher, SampleService};
+use crate::stats::LoopStats;
 
 /// Heartbeat period, ns.
 pub const HEARTBEAT_PERIOD_NS: u64 = 100_000_000;
@@ -21,7 +21,8 @@ pub struct HeartbeatSender {
 impl HeartbeatSender {
     /// Open the heartbeat service for this stage.
     pub fn new(context: &StageContext) -> Result<Self, PortError> {
-        let service = SampleService::<StageHeartbeat>::open_or_create(&context.node, context.prefix())?;
+        let service =
+            SampleService::<StageHeartbeat>::open_or_create(&context.node, context.prefix())?;
         Ok(Self {
             publisher: service.publisher()?,
             stage: context.stage,
@@ -52,7 +53,10 @@ impl HeartbeatSender {
             lateness_max_ns: stats.lateness.max_ns(),
             stage: self.stage.code(),
             pid: std::process::id(),
-            cpu: self.placement.cpu.map_or(-1, |cpu| i32::try_from(cpu).unwrap_or(-1)),
+            cpu: self
+                .placement
+                .cpu
+                .map_or(-1, |cpu| i32::try_from(cpu).unwrap_or(-1)),
             policy: self.placement.policy.code(),
             priority: self.placement.priority,
             ready: 1,

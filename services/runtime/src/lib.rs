@@ -16,8 +16,8 @@ pub mod cli;
 pub mod clock;
 pub mod heartbeat;
 pub mod placement;
-pub mod relay;
 pub mod ports;
+pub mod relay;
 pub mod signals;
 pub mod stats;
 

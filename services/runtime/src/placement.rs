@@ -4,8 +4,8 @@
 use efds_config::{PolicyName, ProcessPlacement};
 use shared_types::SchedPolicy;
 use thread_priority::unix::{
-    set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy,
-    ScheduleParams, ThreadSchedulePolicy,
+    set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy, ScheduleParams,
+    ThreadSchedulePolicy,
 };
 use thread_priority::ThreadPriority;
 

@@ -5,8 +5,8 @@ use core::time::Duration;
 
 use shared_types::{Carried, SampleHeader};
 
-use crate::clock::monotonic_ns;
 use crate::cli::StageContext;
+use crate::clock::monotonic_ns;
 use crate::heartbeat::HeartbeatSender;
 use crate::ports::SampleService;
 use crate::stats::LoopStats;

@@ -30,7 +30,8 @@ impl LatencyHistogram {
 
     /// Record one value (clamped into the tracked range; never allocates).
     pub fn record_ns(&mut self, value_ns: u64) {
-        self.histogram.saturating_record(value_ns.clamp(1, MAX_TRACKED_NS));
+        self.histogram
+            .saturating_record(value_ns.clamp(1, MAX_TRACKED_NS));
     }
 
     /// The value at a quantile (0..1), ns; 0 when empty.

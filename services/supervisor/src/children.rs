@@ -80,7 +80,10 @@ impl ChildSpec {
     /// parent-death signal (if the supervisor is killed, plc-udp still sends park).
     pub fn spawn(self) -> anyhow::Result<Child> {
         let mut command = Command::new(&self.path);
-        command.args(&self.args).stdin(Stdio::null()).process_group(0);
+        command
+            .args(&self.args)
+            .stdin(Stdio::null())
+            .process_group(0);
         if self.quiet_stdout {
             command.stdout(Stdio::null());
         }
@@ -129,8 +132,14 @@ impl Child {
                 self.exit = Some(status);
             }
         }
-        self.exit
-            .map(|status| format!("process {} (pid {}) exited: {}", self.name, self.pid, describe(status)))
+        self.exit.map(|status| {
+            format!(
+                "process {} (pid {}) exited: {}",
+                self.name,
+                self.pid,
+                describe(status)
+            )
+        })
     }
 
     /// SIGTERM, wait up to `grace`, then SIGKILL; always reaps.
@@ -152,7 +161,10 @@ impl Child {
             }
             std::thread::sleep(Duration::from_millis(5));
         }
-        eprintln!("supervisor: {} did not stop on SIGTERM within {:?}: killing it", self.name, grace);
+        eprintln!(
+            "supervisor: {} did not stop on SIGTERM within {:?}: killing it",
+            self.name, grace
+        );
         let _ = self.process.kill();
         if let Ok(status) = self.process.wait() {
             self.exit = Some(status);

@@ -14,12 +14,12 @@ use anyhow::{bail, Context};
 use clap::Parser;
 use efds_config::Config;
 use efds_runtime::clock::monotonic_ns;
+use efds_runtime::ports::Node;
 use efds_runtime::ports::{
-    cleanup_dead_nodes, create_node, quiet_iceoryx2_logging, Ipc, SamplePublisher,
-    SampleService, SampleSubscriber,
+    cleanup_dead_nodes, create_node, quiet_iceoryx2_logging, Ipc, SamplePublisher, SampleService,
+    SampleSubscriber,
 };
 use efds_runtime::signals::ShutdownFlag;
-use efds_runtime::ports::Node;
 use shared_types::{
     ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
     PlatformPose, PlcState, PlcStatus, SampleHeader, StageHeartbeat, StageId, VehicleMotion,
@@ -85,30 +85,32 @@ struct Ports {
 }
 
 fn open_ports(node: &Node<Ipc>, prefix: &str) -> anyhow::Result<Ports> {
-    let mut services: Vec<Box<dyn std::any::Any>> = Vec::new();
-    services.push(Box::new(SampleService::<DriverInput>::open_or_create(node, prefix)?));
-    services.push(Box::new(SampleService::<VehicleMotion>::open_or_create(node, prefix)?));
-    services.push(Box::new(SampleService::<PlatformPose>::open_or_create(node, prefix)?));
-    services.push(Box::new(SampleService::<ActuatorCommand>::open_or_create(node, prefix)?));
-    services.push(Box::new(SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?));
     let operator = SampleService::<OperatorCommand>::open_or_create(node, prefix)?;
     let heartbeats = SampleService::<StageHeartbeat>::open_or_create(node, prefix)?;
     let watchdog = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?;
     let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?;
-    let ports = Ports {
+    Ok(Ports {
         operator: operator.publisher()?,
         heartbeats: heartbeats.subscriber()?,
         watchdog: watchdog.subscriber()?,
         plc: plc.subscriber()?,
-        _services: Vec::new(),
-    };
-    services.push(Box::new(operator));
-    services.push(Box::new(heartbeats));
-    services.push(Box::new(watchdog));
-    services.push(Box::new(plc));
-    Ok(Ports {
-        _services: services,
-        ..ports
+        _services: vec![
+            Box::new(SampleService::<DriverInput>::open_or_create(node, prefix)?),
+            Box::new(SampleService::<VehicleMotion>::open_or_create(
+                node, prefix,
+            )?),
+            Box::new(SampleService::<PlatformPose>::open_or_create(node, prefix)?),
+            Box::new(SampleService::<ActuatorCommand>::open_or_create(
+                node, prefix,
+            )?),
+            Box::new(SampleService::<ApprovedSetpoint>::open_or_create(
+                node, prefix,
+            )?),
+            Box::new(operator),
+            Box::new(heartbeats),
+            Box::new(watchdog),
+            Box::new(plc),
+        ],
     })
 }
 
@@ -146,7 +148,8 @@ impl Observed {
     }
 
     fn watchdog_state(&self) -> Option<WatchdogState> {
-        self.watchdog.and_then(|s| WatchdogState::from_code(s.state))
+        self.watchdog
+            .and_then(|s| WatchdogState::from_code(s.state))
     }
 
     fn plc_state(&self) -> Option<PlcState> {
@@ -204,7 +207,8 @@ fn binary_dir(args: &Args) -> anyhow::Result<PathBuf> {
 
 fn run() -> anyhow::Result<ExitCode> {
     let args = Args::parse();
-    let mut config = efds_runtime::cli::load_config(args.config.as_deref(), args.prefix.as_deref())?;
+    let mut config =
+        efds_runtime::cli::load_config(args.config.as_deref(), args.prefix.as_deref())?;
     if let Some(duration) = args.duration {
         if !(duration.is_finite() && duration > 0.0) {
             bail!("--duration {duration}: expected a positive number of seconds");
@@ -220,7 +224,12 @@ fn run() -> anyhow::Result<ExitCode> {
         specs.push(ChildSpec::plc_sim(&bin_dir, args.config.as_deref())?);
     }
     for stage in STAGES {
-        specs.push(ChildSpec::stage(&bin_dir, stage, args.config.as_deref(), &prefix)?);
+        specs.push(ChildSpec::stage(
+            &bin_dir,
+            stage,
+            args.config.as_deref(),
+            &prefix,
+        )?);
     }
 
     let shutdown = ShutdownFlag::install().context("cannot install SIGINT/SIGTERM handlers")?;
@@ -246,7 +255,8 @@ fn run() -> anyhow::Result<ExitCode> {
     }
     // Pinned only now: a child inherits its parent's CPU mask and priority.
     let placement = efds_runtime::apply_placement("supervisor", &config.placement.supervisor);
-    let mut stop_reason = wait_until_ready(&config, &ports, &mut observed, &mut children, &shutdown)?;
+    let mut stop_reason =
+        wait_until_ready(&config, &ports, &mut observed, &mut children, &shutdown)?;
     if stop_reason.is_none() && config.supervisor.auto_start {
         send_operator(&mut ports, OperatorCommandKind::Start)?;
     }
@@ -258,7 +268,10 @@ fn run() -> anyhow::Result<ExitCode> {
         observed.poll(&ports)?;
         if shutdown.requested() {
             stop_reason = Some("SIGINT/SIGTERM".to_string());
-        } else if args.duration.is_some_and(|d| run_started.elapsed().as_secs_f64() >= d) {
+        } else if args
+            .duration
+            .is_some_and(|d| run_started.elapsed().as_secs_f64() >= d)
+        {
             stop_reason = Some("duration elapsed".to_string());
         } else if let Some(dead) = children.iter_mut().find_map(Child::check_exit) {
             stop_reason = Some(dead);
@@ -269,7 +282,14 @@ fn run() -> anyhow::Result<ExitCode> {
             next_status += Duration::from_secs(1);
             let loops = observed.heartbeat(StageId::Vehicle).map_or(0, |b| b.loops);
             if !args.quiet {
-                println!("{}", status_line(run_started.elapsed(), loops - last_vehicle_loops.min(loops), &observed));
+                println!(
+                    "{}",
+                    status_line(
+                        run_started.elapsed(),
+                        loops - last_vehicle_loops.min(loops),
+                        &observed
+                    )
+                );
             }
             last_vehicle_loops = loops;
         }
@@ -284,7 +304,16 @@ fn run() -> anyhow::Result<ExitCode> {
         .iter()
         .find(|c| c.name == "plc-sim")
         .and_then(Child::read_report);
-    let report = build_report(run_s, started.elapsed().as_secs_f64(), &stop_reason, parked, &observed, &children, plc_report, placement);
+    let report = build_report(
+        run_s,
+        started.elapsed().as_secs_f64(),
+        &stop_reason,
+        parked,
+        &observed,
+        &children,
+        plc_report,
+        placement,
+    );
     println!("{}", report.summary());
     if let Some(path) = &args.report {
         report
@@ -292,7 +321,11 @@ fn run() -> anyhow::Result<ExitCode> {
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
     let clean = report.clean() && !stop_reason.starts_with("process");
-    Ok(if clean { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if clean {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 fn wait_until_ready(

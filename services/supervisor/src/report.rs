@@ -36,8 +36,13 @@ impl ProcessReport {
     fn to_json(&self) -> Value {
         let mut value = json!({ "name": self.name, "pid": self.pid, "exit": self.exit });
         if let Some(beat) = &self.heartbeat {
-            value["cpu"] = if beat.cpu >= 0 { json!(beat.cpu) } else { Value::Null };
-            value["policy"] = json!(SchedPolicy::from_code(beat.policy).map_or("?", SchedPolicy::as_str));
+            value["cpu"] = if beat.cpu >= 0 {
+                json!(beat.cpu)
+            } else {
+                Value::Null
+            };
+            value["policy"] =
+                json!(SchedPolicy::from_code(beat.policy).map_or("?", SchedPolicy::as_str));
             value["priority"] = json!(beat.priority);
             value["loops"] = json!(beat.loops);
             value["deadline_misses"] = json!(beat.deadline_misses);
@@ -154,7 +159,11 @@ impl RunReport {
                 });
             }
         }
-        let tick_rate_hz = if self.run_s > 0.0 { self.ticks() as f64 / self.total_s.max(self.run_s) } else { 0.0 };
+        let tick_rate_hz = if self.run_s > 0.0 {
+            self.ticks() as f64 / self.total_s.max(self.run_s)
+        } else {
+            0.0
+        };
         let mut processes: Vec<Value> = self.processes.iter().map(ProcessReport::to_json).collect();
         processes.push(json!({
             "name": "supervisor",

@@ -29,8 +29,10 @@ fn run() -> anyhow::Result<()> {
     let prefix = context.prefix();
     let mut model = VehicleModel::new(&config.vehicle, config.tick_period_s())
         .context("cannot set up the vehicle model")?;
-    let input = SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.subscriber()?;
-    let mut motion_out = SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?.publisher()?;
+    let input =
+        SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.subscriber()?;
+    let mut motion_out =
+        SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
     let mut stats = LoopStats::default();
     let mut held_input = DriverInput::default();

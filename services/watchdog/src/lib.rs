@@ -13,8 +13,7 @@
 use efds_config::{PlatformParams, WatchdogParams};
 use shared_types::{
     ActuatorCommand, ApprovedSetpoint, LimitKind, OperatorCommandKind, PlcState, SampleHeader,
-    SetpointMode, TransitionReason, WatchdogState, WatchdogStatus, LIMIT_KIND_SLOTS,
-    MAX_ACTUATORS,
+    SetpointMode, TransitionReason, WatchdogState, WatchdogStatus, LIMIT_KIND_SLOTS, MAX_ACTUATORS,
 };
 
 /// Speed and position tolerance at which a parking path counts as arrived.
@@ -223,7 +222,11 @@ impl Watchdog {
             OperatorCommandKind::Park => {
                 self.start_requested = false;
                 if matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active) {
-                    self.transition(now_ns, WatchdogState::Parking, TransitionReason::ParkCommand);
+                    self.transition(
+                        now_ns,
+                        WatchdogState::Parking,
+                        TransitionReason::ParkCommand,
+                    );
                 }
             }
             OperatorCommandKind::EStop => {
@@ -251,8 +254,7 @@ impl Watchdog {
     fn accept_command(&mut self, now_ns: u64, command: &ActuatorCommand) {
         self.commands_received += 1;
         let breach = self.check(now_ns, command);
-        if command.header.tick > self.last_seen_tick.unwrap_or(0) || self.last_seen_tick.is_none()
-        {
+        if command.header.tick > self.last_seen_tick.unwrap_or(0) || self.last_seen_tick.is_none() {
             self.last_seen_tick = Some(command.header.tick);
         }
         match breach {
@@ -308,10 +310,7 @@ impl Watchdog {
         if !finite {
             hit(&mut self.limit_hits, LimitKind::NotFinite, true);
             // Nothing else can be judged on non-finite numbers.
-            return first.map(|b| Breach {
-                gross: true,
-                ..b
-            });
+            return first.map(|b| Breach { gross: true, ..b });
         }
         if let Some(last_tick) = self.last_seen_tick {
             if command.header.tick <= last_tick {
@@ -360,8 +359,10 @@ impl Watchdog {
             );
         }
         if let Some(last) = &self.last_good {
-            let elapsed_s = (command.header.t_origin_ns.saturating_sub(last.header.t_origin_ns)
-                as f64
+            let elapsed_s = (command
+                .header
+                .t_origin_ns
+                .saturating_sub(last.header.t_origin_ns) as f64
                 * 1e-9)
                 .max(self.tick_period_s);
             let allowed_m = limits.speed_m_s * elapsed_s + SPIKE_TOLERANCE_M;
@@ -434,7 +435,11 @@ impl Watchdog {
         let fresh = self.fresh(now_ns);
         if self.state == WatchdogState::Parked && self.start_requested && fresh {
             self.start_requested = false;
-            self.transition(now_ns, WatchdogState::SoftStart, TransitionReason::StartCommand);
+            self.transition(
+                now_ns,
+                WatchdogState::SoftStart,
+                TransitionReason::StartCommand,
+            );
         }
         let mut target = [self.limits.middle_m; MAX_ACTUATORS];
         let mut feed_forward = [0.0; MAX_ACTUATORS];
@@ -482,7 +487,14 @@ impl Watchdog {
         }
         for i in 0..n {
             let target_m = target[i].clamp(self.limits.stroke_low_m, self.limits.stroke_high_m);
-            self.axes[i] = follow(self.axes[i], target_m, feed_forward[i], speed_limit, &self.limits, dt_s);
+            self.axes[i] = follow(
+                self.axes[i],
+                target_m,
+                feed_forward[i],
+                speed_limit,
+                &self.limits,
+                dt_s,
+            );
         }
         if matches!(self.state, WatchdogState::Parking) && self.at_middle() {
             self.transition(now_ns, WatchdogState::Parked, TransitionReason::ParkDone);
@@ -541,8 +553,7 @@ fn follow(
     // Error against where feed-forward alone would take the axis this step, so that a
     // smoothly moving target is met at its current sample, not one step ahead or behind.
     let error_m = target_m - axis.position_m - feed_forward_m_s * dt_s;
-    let braking_m_s =
-        (2.0 * BRAKING_FRACTION * limits.acceleration_m_s2 * error_m.abs()).sqrt();
+    let braking_m_s = (2.0 * BRAKING_FRACTION * limits.acceleration_m_s2 * error_m.abs()).sqrt();
     let correction_m_s = (FOLLOW_GAIN_1_S * error_m).clamp(-braking_m_s, braking_m_s);
     let wanted_m_s = (feed_forward_m_s + correction_m_s).clamp(-speed_limit_m_s, speed_limit_m_s);
     // The same braking law one level down: the acceleration toward the wanted speed is
@@ -557,10 +568,10 @@ fn follow(
         axis.acceleration_m_s2 - max_delta_a,
         axis.acceleration_m_s2 + max_delta_a,
     );
-    let velocity_m_s = (axis.velocity_m_s + acceleration_m_s2 * dt_s)
-        .clamp(-limits.speed_m_s, limits.speed_m_s);
-    let position_m = (axis.position_m + velocity_m_s * dt_s)
-        .clamp(limits.stroke_low_m, limits.stroke_high_m);
+    let velocity_m_s =
+        (axis.velocity_m_s + acceleration_m_s2 * dt_s).clamp(-limits.speed_m_s, limits.speed_m_s);
+    let position_m =
+        (axis.position_m + velocity_m_s * dt_s).clamp(limits.stroke_low_m, limits.stroke_high_m);
     Axis {
         position_m,
         velocity_m_s,

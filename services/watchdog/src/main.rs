@@ -12,8 +12,8 @@ use efds_runtime::ports::SampleService;
 use efds_runtime::stats::LoopStats;
 use efds_watchdog::Watchdog;
 use shared_types::{
-    buttons, ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand,
-    OperatorCommandKind, PlcState, PlcStatus, StageId, WatchdogStatus,
+    buttons, ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
+    PlcState, PlcStatus, StageId, WatchdogStatus,
 };
 
 /// The EFDS safety watchdog (started by the supervisor).
@@ -49,7 +49,8 @@ fn run() -> anyhow::Result<()> {
     let operator = SampleService::<OperatorCommand>::open_or_create(node, prefix)?.subscriber()?;
     let driver = SampleService::<DriverInput>::open_or_create(node, prefix)?.subscriber()?;
     let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.subscriber()?;
-    let mut approved = SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.publisher()?;
+    let mut approved =
+        SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.publisher()?;
     let mut status = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
 
@@ -89,8 +90,12 @@ fn run() -> anyhow::Result<()> {
         let mut stepped = false;
         while let Some(command) = commands.receive()? {
             let started_ns = monotonic_ns();
-            let output =
-                watchdog.step(started_ns, operator_command.take(), Some(&command), plc_state);
+            let output = watchdog.step(
+                started_ns,
+                operator_command.take(),
+                Some(&command),
+                plc_state,
+            );
             approved.publish(output.setpoint)?;
             let published_ns = status.publish(output.status)?;
             stats.record_loop(published_ns.saturating_sub(started_ns));

@@ -49,7 +49,11 @@ impl PathJudge {
     }
 
     fn observe(&mut self, setpoint: &ApprovedSetpoint) {
-        let s = [setpoint.stroke_m[0], setpoint.stroke_m[1], setpoint.stroke_m[2]];
+        let s = [
+            setpoint.stroke_m[0],
+            setpoint.stroke_m[1],
+            setpoint.stroke_m[2],
+        ];
         for value in s {
             assert!(value.is_finite());
             assert!((0.005 - 1e-12..=0.345 + 1e-12).contains(&value), "{value}");
@@ -79,13 +83,21 @@ impl PathJudge {
 
     fn assert_within_limits(&self) {
         let params = WatchdogParams::default();
-        assert!(self.max_speed <= params.max_stroke_speed_m_s + 1e-9, "{}", self.max_speed);
+        assert!(
+            self.max_speed <= params.max_stroke_speed_m_s + 1e-9,
+            "{}",
+            self.max_speed
+        );
         assert!(
             self.max_accel <= params.max_stroke_acceleration_m_s2 + 1e-6,
             "{}",
             self.max_accel
         );
-        assert!(self.max_jerk <= params.max_stroke_jerk_m_s3 + 1e-3, "{}", self.max_jerk);
+        assert!(
+            self.max_jerk <= params.max_stroke_jerk_m_s3 + 1e-3,
+            "{}",
+            self.max_jerk
+        );
     }
 }
 
@@ -239,10 +251,20 @@ fn ticks_going_backwards_are_counted_and_ignored() {
 fn e_stop_is_immediate_and_reset_returns_to_parked_via_parking() {
     let mut wd = watchdog();
     let tick = run_to_active(&mut wd);
-    let out = wd.step(tick * PERIOD_NS, Some(OperatorCommandKind::EStop), None, None);
+    let out = wd.step(
+        tick * PERIOD_NS,
+        Some(OperatorCommandKind::EStop),
+        None,
+        None,
+    );
     assert_eq!(out.setpoint.mode, SetpointMode::EStop.code());
     assert_eq!(wd.state(), WatchdogState::EStop);
-    wd.step((tick + 1) * PERIOD_NS, Some(OperatorCommandKind::Reset), None, None);
+    wd.step(
+        (tick + 1) * PERIOD_NS,
+        Some(OperatorCommandKind::Reset),
+        None,
+        None,
+    );
     for k in 2..20_000 {
         wd.step((tick + k) * PERIOD_NS, None, None, None);
     }
@@ -254,7 +276,12 @@ fn park_command_returns_to_the_middle_and_reports_parked() {
     let mut wd = watchdog();
     let mut tick = run_to_active(&mut wd);
     let mut judge = PathJudge::new();
-    let out = wd.step(tick * PERIOD_NS, Some(OperatorCommandKind::Park), None, None);
+    let out = wd.step(
+        tick * PERIOD_NS,
+        Some(OperatorCommandKind::Park),
+        None,
+        None,
+    );
     judge.observe(&out.setpoint);
     assert_eq!(wd.state(), WatchdogState::Parking);
     while wd.state() != WatchdogState::Parked {
@@ -279,4 +306,3 @@ fn a_plc_fault_parks_the_platform() {
     wd.step(tick * PERIOD_NS, None, None, Some(PlcState::Fault));
     assert_eq!(wd.state(), WatchdogState::Fault);
 }
-

@@ -10,9 +10,7 @@ use efds_input::InputCore;
 use efds_mca::Mca;
 use efds_vehicle::VehicleModel;
 use efds_watchdog::Watchdog;
-use shared_types::{
-    DriverInput, OperatorCommandKind, SampleHeader, VehicleMotion, WatchdogState,
-};
+use shared_types::{DriverInput, OperatorCommandKind, SampleHeader, VehicleMotion, WatchdogState};
 
 /// Why a replay could not run.
 #[derive(Debug, thiserror::Error)]
@@ -62,14 +60,16 @@ pub fn run_replay(
     let tick_period_s = config.tick_period_s();
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
     let input_every = u64::from(config.pipeline.input_period_ms) * 1_000_000 / period_ns.max(1);
-    let setup = |stage: &'static str| move |err: &dyn std::fmt::Display| ReplayError::Setup {
-        stage,
-        message: err.to_string(),
+    let setup = |stage: &'static str| {
+        move |err: &dyn std::fmt::Display| ReplayError::Setup {
+            stage,
+            message: err.to_string(),
+        }
     };
     let mut input = InputCore::new(&config.input, config.vehicle.steering_ratio, csv_text)
         .map_err(|e| setup("driver input")(&e))?;
-    let mut vehicle =
-        VehicleModel::new(&config.vehicle, tick_period_s).map_err(|e| setup("vehicle model")(&e))?;
+    let mut vehicle = VehicleModel::new(&config.vehicle, tick_period_s)
+        .map_err(|e| setup("vehicle model")(&e))?;
     let mut mca = Mca::new(&config.mca, tick_period_s).map_err(|e| setup("MCA")(&e))?;
     let mut ik = Ik::new(&config.platform).map_err(|e| setup("kinematics")(&e))?;
     let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, tick_period_s);
@@ -101,7 +101,9 @@ pub fn run_replay(
 
         let setpoint = &output.setpoint;
         summary.max_platform_roll_rad = summary.max_platform_roll_rad.max(pose.pose.roll_rad.abs());
-        summary.max_platform_pitch_rad = summary.max_platform_pitch_rad.max(pose.pose.pitch_rad.abs());
+        summary.max_platform_pitch_rad = summary
+            .max_platform_pitch_rad
+            .max(pose.pose.pitch_rad.abs());
         for stroke in &command.stroke_m[..3] {
             summary.stroke_range_m.0 = summary.stroke_range_m.0.min(*stroke);
             summary.stroke_range_m.1 = summary.stroke_range_m.1.max(*stroke);

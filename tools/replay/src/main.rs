@@ -34,7 +34,10 @@ struct Args {
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     if !(args.duration.is_finite() && args.duration > 0.0 && args.duration <= 86_400.0) {
-        bail!("--duration {}: expected seconds from more than 0 to 86400", args.duration);
+        bail!(
+            "--duration {}: expected seconds from more than 0 to 86400",
+            args.duration
+        );
     }
     let mut config = match &args.config {
         Some(path) => Config::load(path)?,
@@ -63,7 +66,8 @@ fn run() -> anyhow::Result<()> {
         .with_context(|| format!("cannot create {}", trace_path.display()))?;
     let mut writer = BufWriter::new(file);
     let started = std::time::Instant::now();
-    let summary = efds_replay::run_replay(&config, csv_text.as_deref(), args.duration, &mut writer)?;
+    let summary =
+        efds_replay::run_replay(&config, csv_text.as_deref(), args.duration, &mut writer)?;
     std::io::Write::flush(&mut writer).context("cannot write the trace")?;
     let wall_s = started.elapsed().as_secs_f64();
     println!(
