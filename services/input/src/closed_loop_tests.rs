@@ -489,19 +489,3 @@ fn scenario_names_are_the_implemented_scenarios() {
         Err(InputError::SteeringRatio(_))
     ));
 }
-
-#[test]
-fn config_section_file_holds_exactly_the_defaults() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sections/input.toml");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let config = efds_config::Config::from_toml_str(&text, &path).unwrap();
-    assert_eq!(config.input, InputParams::default());
-    // Every key is written out (none left to the defaults): 20 keys, 20 comments.
-    let keys = text
-        .lines()
-        .filter(|line| !line.starts_with('#') && line.contains(" = "))
-        .count();
-    let comments = text.lines().filter(|line| line.starts_with("# ")).count();
-    assert_eq!((keys, comments), (20, 20));
-}

@@ -262,3 +262,59 @@ impl<S: Carried> SampleSubscriber<S> {
         Ok(latest)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared_types::{ApprovedSetpoint, Sample, SampleHeader, VehicleMotion};
+
+    fn prefix(tag: &str) -> String {
+        format!("efds-unit-{tag}-{}", std::process::id())
+    }
+
+    #[test]
+    fn publish_stamps_the_header_and_the_subscriber_receives_in_order() {
+        quiet_iceoryx2_logging();
+        let node = create_node("ports-roundtrip").unwrap();
+        let service = SampleService::<VehicleMotion>::open_or_create(&node, &prefix("rt")).unwrap();
+        let mut publisher = service.publisher().unwrap();
+        let subscriber = service.subscriber().unwrap();
+        for tick in 1..=3u64 {
+            let sample = VehicleMotion {
+                header: SampleHeader::for_sample::<VehicleMotion>(tick, tick * 1000),
+                speed_m_s: tick as f64,
+                ..VehicleMotion::default()
+            };
+            let t_publish_ns = publisher.publish(sample).unwrap();
+            assert!(t_publish_ns > 0);
+        }
+        // The publisher woke the listener.
+        assert!(subscriber.wait(Duration::from_millis(10)).unwrap() >= 1);
+        for tick in 1..=3u64 {
+            let received = subscriber.receive().unwrap().unwrap();
+            assert_eq!(received.header.tick, tick);
+            assert_eq!(received.header.sequence, tick as u32);
+            assert_eq!(
+                received.header.layout_version,
+                VehicleMotion::LAYOUT_VERSION
+            );
+            assert_eq!(received.speed_m_s, tick as f64);
+        }
+        assert!(subscriber.receive().unwrap().is_none());
+    }
+
+    #[test]
+    fn the_approved_setpoint_service_admits_exactly_one_publisher() {
+        quiet_iceoryx2_logging();
+        let node = create_node("ports-one-door").unwrap();
+        let prefix = prefix("door");
+        let service = SampleService::<ApprovedSetpoint>::open_or_create(&node, &prefix).unwrap();
+        let _watchdog = service.publisher().unwrap();
+        let second = service.publisher();
+        assert!(second.is_err(), "a second publisher was admitted");
+        // Also through a second node, as another process would open it.
+        let other = create_node("ports-intruder").unwrap();
+        let reopened = SampleService::<ApprovedSetpoint>::open_or_create(&other, &prefix).unwrap();
+        assert!(reopened.publisher().is_err());
+    }
+}
