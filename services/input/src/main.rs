@@ -46,7 +46,7 @@ fn run() -> anyhow::Result<()> {
     let mut input_out =
         SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
-    let mut stats = LoopStats::default();
+    let mut stats = LoopStats::new()?;
     let period_ns = u64::from(config.pipeline.input_period_ms) * 1_000_000;
     let period_s = period_ns as f64 * 1e-9;
     let mut latest_motion: Option<VehicleMotion> = None;

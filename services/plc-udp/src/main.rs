@@ -106,9 +106,9 @@ fn run() -> anyhow::Result<()> {
     let park_after_ns = u64::from(config.plc.park_after_silence_ms) * 1_000_000;
     let status_timeout_ns = u64::from(config.plc.status_timeout_ms) * 1_000_000;
 
-    let mut stats = LoopStats::default();
-    let mut window = LatencyHistogram::new();
-    let mut total = LatencyHistogram::new();
+    let mut stats = LoopStats::new()?;
+    let mut window = LatencyHistogram::new()?;
+    let mut total = LatencyHistogram::new()?;
     let mut status = PlcStatus::default();
     let mut last_approved_ns = monotonic_ns();
     let mut last_park_sent_ns = 0u64;

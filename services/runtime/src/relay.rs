@@ -28,7 +28,7 @@ pub fn run_relay<I: Carried, O: Carried>(
     let mut output = SampleService::<O>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(context)?;
     let period_ns = u64::from(context.config.pipeline.tick_period_us) * 1000;
-    let mut stats = LoopStats::default();
+    let mut stats = LoopStats::new()?;
     let mut last_tick = 0;
     heartbeat.maybe_send(monotonic_ns(), last_tick, &stats, true)?;
     while !context.shutdown.requested() {

@@ -11,21 +11,12 @@ pub struct LatencyHistogram {
     histogram: Histogram<u64>,
 }
 
-impl Default for LatencyHistogram {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl LatencyHistogram {
-    /// A histogram from 1 ns to 10 s.
-    pub fn new() -> Self {
-        // Bounds are constants that hdrhistogram accepts (low ≥ 1, high ≥ 2·low, sigfig ≤ 5),
-        // so construction cannot fail; fall back to an auto-resizing one if it ever did.
-        let histogram = Histogram::new_with_bounds(1, MAX_TRACKED_NS, 3)
-            .or_else(|_| Histogram::new(3))
-            .unwrap_or_else(|_| unreachable_histogram());
-        Self { histogram }
+    /// A histogram from 1 ns to 10 s, allocated now, never again.
+    pub fn new() -> Result<Self, hdrhistogram::CreationError> {
+        Ok(Self {
+            histogram: Histogram::new_with_bounds(1, MAX_TRACKED_NS, 3)?,
+        })
     }
 
     /// Record one value (clamped into the tracked range; never allocates).
@@ -64,14 +55,8 @@ impl LatencyHistogram {
     }
 }
 
-#[allow(clippy::expect_used)]
-fn unreachable_histogram() -> Histogram<u64> {
-    // Histogram::new(3) only fails for sigfig > 5.
-    Histogram::new(1).expect("hdrhistogram accepts 1 significant figure")
-}
-
 /// The counters every stage loop keeps.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct LoopStats {
     /// Loop iterations that did work.
     pub loops: u64,
@@ -84,6 +69,16 @@ pub struct LoopStats {
 }
 
 impl LoopStats {
+    /// Counters with their histograms allocated.
+    pub fn new() -> Result<Self, hdrhistogram::CreationError> {
+        Ok(Self {
+            loops: 0,
+            deadline_misses: 0,
+            loop_time: LatencyHistogram::new()?,
+            lateness: LatencyHistogram::new()?,
+        })
+    }
+
     /// Record one loop's work time.
     pub fn record_loop(&mut self, loop_time_ns: u64) {
         self.loops += 1;
@@ -97,7 +92,7 @@ mod tests {
 
     #[test]
     fn quantiles_of_a_known_distribution() {
-        let mut histogram = LatencyHistogram::new();
+        let mut histogram = LatencyHistogram::new().unwrap();
         for value in 1..=1000u64 {
             histogram.record_ns(value * 1000);
         }
@@ -114,7 +109,7 @@ mod tests {
 
     #[test]
     fn out_of_range_values_are_clamped_not_lost() {
-        let mut histogram = LatencyHistogram::new();
+        let mut histogram = LatencyHistogram::new().unwrap();
         histogram.record_ns(0);
         histogram.record_ns(u64::MAX);
         assert_eq!(histogram.len(), 2);

@@ -34,7 +34,7 @@ fn run() -> anyhow::Result<()> {
     let mut motion_out =
         SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
-    let mut stats = LoopStats::default();
+    let mut stats = LoopStats::new()?;
     let mut held_input = DriverInput::default();
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
     let mut timer = PeriodicTimer::new(period_ns, monotonic_ns());

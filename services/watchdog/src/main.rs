@@ -57,7 +57,7 @@ fn run() -> anyhow::Result<()> {
     let config = &context.config;
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
     let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s());
-    let mut stats = LoopStats::default();
+    let mut stats = LoopStats::new()?;
     let mut last_step_ns = 0u64;
     let mut last_buttons = 0u32;
     let mut plc_state: Option<PlcState> = None;

@@ -1,3 +1,4 @@
+#![allow(clippy::expect_used)] // a test asserts by panicking
 //! The replay tool: byte-identical traces for the same input, the columns users rely on,
 //! and a run that really moves the platform within its limits.
 
