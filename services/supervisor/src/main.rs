@@ -383,12 +383,8 @@ fn stale_heartbeat(config: &Config, observed: &Observed) -> Option<String> {
 
 fn status_line(elapsed: Duration, ticks_last_second: u64, observed: &Observed) -> String {
     let state = observed.watchdog_state().map_or("-", WatchdogState::as_str);
-    let misses: u64 = observed
-        .heartbeats
-        .iter()
-        .flatten()
-        .map(|b| b.deadline_misses)
-        .sum();
+    // End to end: ticks whose datagram was not sent before the next tick's deadline.
+    let misses = observed.plc.map_or(0, |p| p.send_deadline_misses);
     let (p50, p99, plc_state, sent) = observed.plc.map_or((0, 0, "-", 0), |p| {
         (
             p.e2e_latency_p50_ns,
