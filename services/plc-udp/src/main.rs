@@ -18,7 +18,7 @@ use efds_runtime::heartbeat::HeartbeatSender;
 use efds_runtime::ports::SampleService;
 use efds_runtime::stats::{LatencyHistogram, LoopStats};
 use shared_types::{
-    ApprovedSetpoint, PlcLinkState, PlcStatus, SampleHeader, SetpointMode, StageId,
+    ApprovedSetpoint, PlcLinkState, PlcState, PlcStatus, SampleHeader, SetpointMode, StageId,
 };
 
 /// The EFDS link to the PLC (started by the supervisor).
@@ -32,6 +32,9 @@ struct Args {
 const STATUS_PUBLISH_PERIOD_NS: u64 = 10_000_000;
 const LATENCY_WINDOW_NS: u64 = 1_000_000_000;
 const PARK_REPEAT_NS: u64 = 10_000_000;
+/// How long the PLC may report parking/parked while active setpoints go out (its first
+/// status after a soft start takes up to one status period and a tick), ns.
+const PLC_NOT_FOLLOWING_NS: u64 = 50_000_000;
 
 struct Link {
     socket: UdpSocket,
@@ -115,6 +118,10 @@ fn run() -> anyhow::Result<()> {
     let mut last_origin_tick = 0u64;
     let mut last_origin_ns = 0u64;
     let mut datagram_origin_ns = 0u64;
+    let mut park_latched = false;
+    let mut last_sent_mode = SetpointMode::Park;
+    let mut plc_parking_since_ns: Option<u64> = None;
+    let mut last_loop_ns = monotonic_ns();
     let mut next_status_ns = 0u64;
     let mut next_window_ns = monotonic_ns() + LATENCY_WINDOW_NS;
     let mut receive_buffer = [0u8; 1500];
@@ -122,14 +129,38 @@ fn run() -> anyhow::Result<()> {
 
     while !context.shutdown.requested() {
         approved.wait(Duration::from_millis(1))?;
+        // If plc-udp itself did not run for longer than the silence limit (the machine
+        // stalled), the silence it did not see is not the watchdog's: restart the count.
+        let woke_ns = monotonic_ns();
+        if woke_ns.saturating_sub(last_loop_ns) > park_after_ns {
+            last_approved_ns = woke_ns;
+        }
+        last_loop_ns = woke_ns;
         while let Some(sample) = approved.receive()? {
             let started_ns = monotonic_ns();
             match guard.check(started_ns, &sample) {
-                Ok(cleared) => {
+                Ok(mut cleared) => {
+                    // After plc-udp told the PLC to park (approved setpoints stopped), the PLC
+                    // drives to the middle on its own: resuming active setpoints from
+                    // wherever the watchdog's path is would jump. Keep sending park until
+                    // the watchdog itself reaches parked (mode park).
+                    if park_latched {
+                        match cleared.mode {
+                            SetpointMode::Park => {
+                                park_latched = false;
+                                eprintln!("plc-udp: the watchdog reports parked: setpoints resume");
+                            }
+                            SetpointMode::EStop => {}
+                            SetpointMode::Active | SetpointMode::Hold => {
+                                cleared.mode = SetpointMode::Park
+                            }
+                        }
+                    }
                     // The datagram's time never goes back: setpoints the watchdog made on
                     // its own clock while a command was late carry that clock's time.
                     datagram_origin_ns = datagram_origin_ns.max(sample.header.t_origin_ns);
                     link.send(&cleared, datagram_origin_ns)?;
+                    last_sent_mode = cleared.mode;
                     let sent_ns = monotonic_ns();
                     last_approved_ns = sent_ns;
                     // Latency only for setpoints answering a new vehicle tick (the watchdog
@@ -165,9 +196,36 @@ fn run() -> anyhow::Result<()> {
         {
             datagram_origin_ns = datagram_origin_ns.max(now_ns);
             send_park(&mut link, &guard, datagram_origin_ns)?;
+            if !park_latched {
+                eprintln!(
+                    "plc-udp: no approved setpoint for {} ms: told the PLC to park",
+                    config.plc.park_after_silence_ms
+                );
+            }
+            park_latched = true;
             last_park_sent_ns = now_ns;
         }
         drain_status(&link, &mut receive_buffer, &mut status, now_ns);
+        // A PLC that parks by itself (its communication timeout) while active setpoints go
+        // out has latched that timeout: acknowledge with park until the watchdog has
+        // parked too (it faults when the PLC does not follow).
+        let plc_parking = status.t_last_status_ns != 0
+            && now_ns.saturating_sub(status.t_last_status_ns) <= status_timeout_ns
+            && matches!(
+                PlcState::from_code(status.plc_state),
+                Some(PlcState::Parking | PlcState::Parked | PlcState::Off)
+            );
+        if plc_parking && last_sent_mode == SetpointMode::Active && !park_latched {
+            let since_ns = *plc_parking_since_ns.get_or_insert(now_ns);
+            if now_ns.saturating_sub(since_ns) > PLC_NOT_FOLLOWING_NS {
+                park_latched = true;
+                eprintln!(
+                    "plc-udp: the PLC parks by itself while setpoints are active: sending park until the watchdog parks"
+                );
+            }
+        } else {
+            plc_parking_since_ns = None;
+        }
         if now_ns >= next_status_ns {
             next_status_ns = now_ns + STATUS_PUBLISH_PERIOD_NS;
             status.link_state = if status.t_last_status_ns == 0 {

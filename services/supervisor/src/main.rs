@@ -53,6 +53,10 @@ struct Args {
     quiet: bool,
 }
 
+/// The stop reasons of an ordered stop.
+const STOP_DURATION: &str = "duration elapsed";
+const STOP_SIGNAL: &str = "SIGINT/SIGTERM";
+
 /// The stage processes, downstream first so that every subscriber exists before its
 /// publisher starts.
 const STAGES: [StageId; 6] = [
@@ -267,12 +271,12 @@ fn run() -> anyhow::Result<ExitCode> {
         std::thread::sleep(Duration::from_millis(20));
         observed.poll(&ports)?;
         if shutdown.requested() {
-            stop_reason = Some("SIGINT/SIGTERM".to_string());
+            stop_reason = Some(STOP_SIGNAL.to_string());
         } else if args
             .duration
             .is_some_and(|d| run_started.elapsed().as_secs_f64() >= d)
         {
-            stop_reason = Some("duration elapsed".to_string());
+            stop_reason = Some(STOP_DURATION.to_string());
         } else if let Some(dead) = children.iter_mut().find_map(Child::check_exit) {
             stop_reason = Some(dead);
         } else if let Some(stale) = stale_heartbeat(&config, &observed) {
@@ -320,7 +324,10 @@ fn run() -> anyhow::Result<ExitCode> {
             .write(path)
             .with_context(|| format!("cannot write the report {}", path.display()))?;
     }
-    let clean = report.clean() && !stop_reason.starts_with("process");
+    // Success: an ordered stop (duration or signal) with everything clean; a dead or
+    // stalled process or a failed start-up is a failure even when the platform parked.
+    let ordered_stop = stop_reason == STOP_DURATION || stop_reason == STOP_SIGNAL;
+    let clean = report.clean() && ordered_stop;
     Ok(if clean {
         ExitCode::SUCCESS
     } else {

@@ -104,10 +104,17 @@ impl RunReport {
             .and_then(Value::as_u64)
     }
 
-    /// True when the platform parked, every process exited cleanly and the PLC saw no
-    /// violation.
+    /// True when the platform parked without a latched fault, every process exited
+    /// cleanly and the PLC saw no violation.
     pub fn clean(&self) -> bool {
+        let watchdog_ok = self.watchdog.is_some_and(|w| {
+            !matches!(
+                WatchdogState::from_code(w.state),
+                Some(WatchdogState::Fault | WatchdogState::EStop) | None
+            )
+        });
         self.parked
+            && watchdog_ok
             && self.processes.iter().all(|p| p.exited_ok)
             && self.plc_violations().unwrap_or(0) == 0
     }

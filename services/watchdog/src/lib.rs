@@ -21,6 +21,10 @@ const ARRIVED_POSITION_M: f64 = 1e-4;
 const ARRIVED_SPEED_M_S: f64 = 1e-3;
 /// Tolerance for the 0.01 mm quantisation and rounding in the spike check, m.
 const SPIKE_TOLERANCE_M: f64 = 1e-4;
+/// How long the PLC may report parking/parked/off while the watchdog drives before that
+/// is a fault, ns: long enough for the PLC's first status after a soft start (status
+/// every 10 ms), short against the PLC's own parking.
+const PLC_NOT_FOLLOWING_NS: u64 = 100_000_000;
 /// Position gain of the path follower, 1/s: a 20 ms time constant on top of the velocity
 /// feed-forward, slow enough that near the target neither the acceleration nor the jerk
 /// limit saturates (no limit cycle), fast enough to remove a few mm of error in 0.1 s.
@@ -89,6 +93,10 @@ pub struct Watchdog {
     soft_start_from_m: [f64; MAX_ACTUATORS],
     soft_start_elapsed_s: f64,
     last_step_ns: Option<u64>,
+    /// Since when the watchdog has been running without a gap longer than the freshness
+    /// limit (its own stalls do not count against upstream).
+    awake_since_ns: u64,
+    plc_not_following_since_ns: Option<u64>,
     limit_hits: [u64; LIMIT_KIND_SLOTS],
     commands_received: u64,
     ticks_without_command: u64,
@@ -150,6 +158,8 @@ impl Watchdog {
             soft_start_from_m: [middle_m; MAX_ACTUATORS],
             soft_start_elapsed_s: 0.0,
             last_step_ns: None,
+            awake_since_ns: 0,
+            plc_not_following_since_ns: None,
             limit_hits: [0; LIMIT_KIND_SLOTS],
             commands_received: 0,
             ticks_without_command: 0,
@@ -179,20 +189,29 @@ impl Watchdog {
         command: Option<&ActuatorCommand>,
         plc_state: Option<PlcState>,
     ) -> WatchdogOutput {
-        let dt_s = match self.last_step_ns {
-            Some(last) if now_ns > last => ((now_ns - last) as f64 * 1e-9).min(0.1),
-            _ => self.tick_period_s,
+        let gap_ns = match self.last_step_ns {
+            Some(last) => now_ns.saturating_sub(last),
+            None => 0,
+        };
+        // If the watchdog itself did not run for longer than the freshness limit (the
+        // whole machine stalled), the silence it did not see is not the upstream's fault:
+        // upstream gets the full park-after-stale time from now to deliver.
+        if gap_ns > self.limits.stale_ns {
+            self.awake_since_ns = now_ns;
+        }
+        // The path never advances by more than two periods in one step, so that after a
+        // stall it resumes from where it was instead of jumping to where it would be.
+        let dt_s = if gap_ns == 0 {
+            self.tick_period_s
+        } else {
+            (gap_ns as f64 * 1e-9).min(2.0 * self.tick_period_s)
         };
         self.last_step_ns = Some(now_ns);
 
         if let Some(kind) = operator {
             self.apply_operator(now_ns, kind);
         }
-        if matches!(plc_state, Some(PlcState::Fault | PlcState::EStop))
-            && matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active)
-        {
-            self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcFault);
-        }
+        self.check_plc(now_ns, plc_state);
 
         match command {
             Some(command) => self.accept_command(now_ns, command),
@@ -400,9 +419,36 @@ impl Watchdog {
         self.last_good.is_some() && now_ns.saturating_sub(self.last_good_ns) <= self.limits.stale_ns
     }
 
+    /// The PLC must follow while the watchdog drives: a PLC fault or e-stop faults at once;
+    /// a PLC that keeps parking (or parked, or off) for longer than
+    /// [`PLC_NOT_FOLLOWING_NS`] — plc-udp told it to park after a silence, or it timed out
+    /// by itself — faults too, so the watchdog parks its own path instead of driving a
+    /// platform that no longer follows.
+    fn check_plc(&mut self, now_ns: u64, plc_state: Option<PlcState>) {
+        let live = matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active);
+        if !live {
+            self.plc_not_following_since_ns = None;
+            return;
+        }
+        match plc_state {
+            Some(PlcState::Fault | PlcState::EStop) => {
+                self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcFault);
+            }
+            Some(PlcState::Parking | PlcState::Parked | PlcState::Off) => {
+                let since = *self.plc_not_following_since_ns.get_or_insert(now_ns);
+                if now_ns.saturating_sub(since) > PLC_NOT_FOLLOWING_NS {
+                    self.plc_not_following_since_ns = None;
+                    self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcFault);
+                }
+            }
+            Some(PlcState::Active) | None => self.plc_not_following_since_ns = None,
+        }
+    }
+
     fn check_freshness(&mut self, now_ns: u64) {
         let live = matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active);
-        if live && now_ns.saturating_sub(self.last_good_ns) > self.limits.park_after_stale_ns {
+        let silent_since_ns = self.last_good_ns.max(self.awake_since_ns);
+        if live && now_ns.saturating_sub(silent_since_ns) > self.limits.park_after_stale_ns {
             self.fault_limit = Some(LimitKind::Stale);
             self.limit_hits[LimitKind::Stale.code() as usize] += 1;
             self.transition(now_ns, WatchdogState::Fault, TransitionReason::StaleInput);

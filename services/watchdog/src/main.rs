@@ -13,7 +13,7 @@ use efds_runtime::stats::LoopStats;
 use efds_watchdog::Watchdog;
 use shared_types::{
     buttons, ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
-    PlcState, PlcStatus, StageId, WatchdogStatus,
+    PlcLinkState, PlcState, PlcStatus, StageId, WatchdogStatus,
 };
 
 /// The EFDS safety watchdog (started by the supervisor).
@@ -83,7 +83,13 @@ fn run() -> anyhow::Result<()> {
         }
         driver.clear_notifications()?;
         if let Some(latest) = plc.receive_latest()? {
-            plc_state = PlcState::from_code(latest.plc_state);
+            // Only a live link tells the PLC's state (before the first status datagram the
+            // state field is meaningless).
+            plc_state = if PlcLinkState::from_code(latest.link_state) == Some(PlcLinkState::Ok) {
+                PlcState::from_code(latest.plc_state)
+            } else {
+                None
+            };
         }
         plc.clear_notifications()?;
 

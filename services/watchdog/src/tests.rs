@@ -306,3 +306,94 @@ fn a_plc_fault_parks_the_platform() {
     wd.step(tick * PERIOD_NS, None, None, Some(PlcState::Fault));
     assert_eq!(wd.state(), WatchdogState::Fault);
 }
+
+#[test]
+fn a_stall_of_the_watchdog_itself_is_not_blamed_on_upstream() {
+    let mut wd = watchdog();
+    let tick = run_to_active(&mut wd);
+    // The whole machine stalls for 83 ms: the next wake-up of the watchdog is 83 ms later
+    // and the queued command it finds is 83 ms old (refused as stale, counted).
+    let resume_ns = (tick + 83) * PERIOD_NS;
+    let before = wd.step((tick - 1) * PERIOD_NS + PERIOD_NS / 2, None, None, None);
+    let out = wd.step(resume_ns, None, Some(&sine_command(tick)), None);
+    assert_eq!(wd.state(), WatchdogState::Active);
+    assert_eq!(wd.limit_hits(LimitKind::Stale), 1);
+    // The path resumed from where it was: at most two periods of motion at the speed limit.
+    let jump = (out.setpoint.stroke_m[0] - before.setpoint.stroke_m[0]).abs();
+    assert!(jump <= 2.0 * 1e-3 * 1.0 + 1e-12, "{jump}");
+    // Fresh commands resume within the freshness window: still active.
+    for k in 1..=100 {
+        let t = tick + 83 + k;
+        wd.step(t * PERIOD_NS, None, Some(&sine_command(t)), None);
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+}
+
+#[test]
+fn upstream_silence_after_a_watchdog_stall_still_faults() {
+    let mut wd = watchdog();
+    let tick = run_to_active(&mut wd);
+    let resume = tick + 83;
+    wd.step(resume * PERIOD_NS, None, None, None);
+    let mut fault_at = None;
+    for k in 1..200 {
+        wd.step((resume + k) * PERIOD_NS, None, None, None);
+        if wd.state() == WatchdogState::Fault && fault_at.is_none() {
+            fault_at = Some(k);
+        }
+    }
+    // park_after_stale_ms = 50 from the watchdog's own resume.
+    let fault_at = fault_at.expect("faults");
+    assert!((50..=52).contains(&fault_at), "{fault_at}");
+}
+
+#[test]
+fn a_plc_that_keeps_parking_while_driven_faults_after_the_grace_time() {
+    let mut wd = watchdog();
+    let mut tick = run_to_active(&mut wd);
+    // Reported parked for 100 ms (e.g. the first status after a soft start): tolerated.
+    for _ in 0..100 {
+        tick += 1;
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&sine_command(tick)),
+            Some(PlcState::Parking),
+        );
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    // The PLC follows again: the grace restarts.
+    tick += 1;
+    wd.step(
+        tick * PERIOD_NS,
+        None,
+        Some(&sine_command(tick)),
+        Some(PlcState::Active),
+    );
+    for _ in 0..100 {
+        tick += 1;
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&sine_command(tick)),
+            Some(PlcState::Parked),
+        );
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    // Still parked after 100 ms more: fault, reason plc-fault.
+    let mut out = None;
+    for _ in 0..2 {
+        tick += 1;
+        out = Some(wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&sine_command(tick)),
+            Some(PlcState::Parked),
+        ));
+    }
+    assert_eq!(wd.state(), WatchdogState::Fault);
+    assert_eq!(
+        out.map(|o| o.status.reason),
+        Some(TransitionReason::PlcFault.code())
+    );
+}

@@ -40,7 +40,8 @@ pub const FIRST_VIOLATIONS_KEPT: usize = 10;
 
 /// The bits of a status datagram's fault word as the simulator sets them.
 pub mod fault_bits {
-    /// Parked by itself after the comm timeout; cleared by the next accepted datagram.
+    /// Parked by itself after the comm timeout; latched: active setpoints are refused
+    /// until the host acknowledges with a park datagram, which clears it.
     pub const COMM_TIMEOUT: u32 = 1 << 0;
     /// The last active setpoint was refused (count, range, e-stop); cleared by the next
     /// accepted one.
@@ -321,6 +322,7 @@ struct Counters {
     restarts: u64,
     violations: [u64; ViolationKind::ALL.len()],
     comm_timeouts: u64,
+    refused_after_timeout: u64,
     mode_changes: u64,
     state_changes: u64,
 }
@@ -567,7 +569,9 @@ impl PlcSim {
                 self.counters.accepted += 1;
                 self.last_accepted_step = self.steps;
                 self.last_accepted_sequence = setpoint.sequence.unwrap_or(0);
-                self.fault_bits &= !fault_bits::COMM_TIMEOUT;
+                if setpoint.mode == Mode::Park || self.settings.format == WireFormat::Bare {
+                    self.fault_bits &= !fault_bits::COMM_TIMEOUT;
+                }
             }
             Disposition::Dropped | Disposition::Malformed(_) => self.counters.dropped += 1,
         }
@@ -680,6 +684,15 @@ impl PlcSim {
             Disposition::Dropped
         };
         if !count_matches {
+            return refuse(self);
+        }
+        // After parking by itself on the comm timeout, a PLC must not be driven again
+        // until the host has acknowledged with park: the host's setpoints may come from
+        // wherever its path was, far from where the PLC parked to. (The bare format has no
+        // park to acknowledge with: there the next setpoint resumes, judged for a jump.)
+        if self.fault_bits & fault_bits::COMM_TIMEOUT != 0 && self.settings.format == WireFormat::V1
+        {
+            self.counters.refused_after_timeout += 1;
             return refuse(self);
         }
         if self.state == State::EStop {
@@ -946,6 +959,7 @@ impl PlcSim {
             fault_bits: self.fault_bits,
             last_accepted_sequence: self.last_accepted_sequence,
             comm_timeouts: counters.comm_timeouts,
+            refused_after_timeout: counters.refused_after_timeout,
             mode_changes: counters.mode_changes,
             state_changes: counters.state_changes,
         }
@@ -1007,6 +1021,8 @@ pub struct SimReport {
     pub last_accepted_sequence: u32,
     /// Self-parkings after the comm timeout.
     pub comm_timeouts: u64,
+    /// Active setpoints refused because the comm timeout was not yet acknowledged by park.
+    pub refused_after_timeout: u64,
     /// Changes of the mode word between consecutive admitted datagrams.
     pub mode_changes: u64,
     /// Changes of the PLC's state.
@@ -1304,9 +1320,17 @@ mod tests {
         }
         assert_eq!(sim.state(), State::Parked);
         assert_eq!(sim.report().final_state, "parked");
-        // The next accepted datagram clears the bit.
-        sim.on_datagram(&of_mode(Mode::Hold, 51));
+        // Latched: an active setpoint is refused (not a violation) and the PLC stays parked...
+        sim.on_datagram(&active(51, MIDDLE_UNITS + 900));
+        assert_eq!(sim.state(), State::Parked);
+        assert_eq!(sim.report().refused_after_timeout, 1);
+        assert_ne!(sim.status().fault_bits & fault_bits::COMM_TIMEOUT, 0);
+        // ...until the host acknowledges with park; then active from the middle is fine.
+        sim.on_datagram(&of_mode(Mode::Park, 52));
         assert_eq!(sim.status().fault_bits & fault_bits::COMM_TIMEOUT, 0);
+        sim.on_datagram(&active(53, MIDDLE_UNITS));
+        assert_eq!(sim.state(), State::Active);
+        assert_eq!(sim.violations(ViolationKind::ModeJump), 0);
     }
 
     #[test]
@@ -1346,14 +1370,19 @@ mod tests {
         wrap.on_datagram(&active(0, MIDDLE_UNITS));
         assert_eq!(wrap.report().sequence_errors, 0);
 
-        // After a silence of the comm timeout, starting over is a restart, not an error.
+        // After a silence of the comm timeout, starting over is a restart, not an error
+        // (the host acknowledges the latched timeout with park first).
         let mut restart = self::sim();
         restart.on_datagram(&active(500, MIDDLE_UNITS));
         for _ in 0..100 {
             restart.step();
         }
         assert_eq!(
-            restart.on_datagram(&active(1, MIDDLE_UNITS)),
+            restart.on_datagram(&of_mode(Mode::Park, 1)),
+            Disposition::Accepted
+        );
+        assert_eq!(
+            restart.on_datagram(&active(2, MIDDLE_UNITS)),
             Disposition::Accepted
         );
         assert_eq!(restart.report().sequence_errors, 0);
