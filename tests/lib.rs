@@ -104,6 +104,18 @@ impl TestRig {
             .unwrap_or_else(|err| panic!("cannot run the supervisor: {err}"))
     }
 
+    /// Start the supervisor with this config and extra arguments, output captured.
+    pub fn spawn_supervisor(&self, args: &[&str]) -> std::process::Child {
+        Command::new(binaries_dir().join("supervisor"))
+            .arg("--config")
+            .arg(&self.config)
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|err| panic!("cannot run the supervisor: {err}"))
+    }
+
     /// Path of a file in the test's directory.
     pub fn path(&self, name: &str) -> PathBuf {
         self.dir.join(name)
@@ -122,4 +134,24 @@ pub fn read_json(path: &Path) -> serde_json::Value {
         .unwrap_or_else(|err| panic!("cannot read {}: {err}", path.display()));
     serde_json::from_str(&text)
         .unwrap_or_else(|err| panic!("{} is not JSON: {err}", path.display()))
+}
+
+/// The pid of the child process `name` of process `parent`, waiting up to `timeout` for it.
+pub fn child_pid(parent: u32, name: &str, timeout: std::time::Duration) -> Option<u32> {
+    let deadline = std::time::Instant::now() + timeout;
+    while std::time::Instant::now() < deadline {
+        let output = Command::new("pgrep")
+            .args(["-P", &parent.to_string(), "-x", name])
+            .output()
+            .ok()?;
+        if let Some(pid) = String::from_utf8_lossy(&output.stdout)
+            .lines()
+            .next()
+            .and_then(|line| line.trim().parse().ok())
+        {
+            return Some(pid);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    None
 }
