@@ -10,7 +10,7 @@ use efds_system_tests::{child_pid, read_json, TestRig};
 fn killing_the_mca_mid_drive_parks_the_platform_without_a_violation() {
     let rig = TestRig::new("crash", "");
     let report_path = rig.path("report.json");
-    let mut supervisor = rig.spawn_supervisor(&[
+    let supervisor = rig.spawn_supervisor(&[
         "--duration",
         "30",
         "--quiet",
