@@ -8,6 +8,9 @@
 //! base joints straight below them at neutral, R axis of actuator 1 along y, of
 //! actuators 2 and 3 along x. The platform frame's origin is 0.6 m above the base frame's
 //! at neutral, where every leg is at mid-stroke (0.425 m + 0.175 m).
+//!
+//! The other mechanisms (psu3, spu3, spu4, stewart6) ship as example geometry files in
+//! `config/rigs/`, whose `[platform]` table can replace this one.
 
 use serde::Deserialize;
 
@@ -30,6 +33,15 @@ pub enum Mechanism {
 }
 
 impl Mechanism {
+    /// Every mechanism, in config-name order.
+    pub const ALL: [Mechanism; 5] = [
+        Mechanism::Rps3,
+        Mechanism::Psu3,
+        Mechanism::Spu3,
+        Mechanism::Spu4,
+        Mechanism::Stewart6,
+    ];
+
     /// The config name.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -55,7 +67,7 @@ impl Mechanism {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlatformParams {
-    /// The mechanism. This version's IK stage implements `rps3`.
+    /// The mechanism (every one is implemented by the IK stage).
     pub mechanism: Mechanism,
     /// Base joints A_i in the base frame, m.
     pub base_joints_m: Vec<[f64; 3]>,
@@ -108,25 +120,33 @@ impl PlatformParams {
 
     /// Check every value and that the vectors fit the mechanism.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if self.mechanism != Mechanism::Rps3 {
+        let n = self.actuator_count();
+        let mechanism = self.mechanism.as_str();
+        let per_mechanism = |key: &str, len: usize| {
+            if len == n {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(
+                    key,
+                    format!("{len} entries"),
+                    format!("exactly {n} entries for mechanism {mechanism:?}"),
+                ))
+            }
+        };
+        per_mechanism("platform.base_joints_m", self.base_joints_m.len())?;
+        per_mechanism("platform.platform_joints_m", self.platform_joints_m.len())?;
+        if self.mechanism == Mechanism::Rps3 {
+            per_mechanism("platform.revolute_axes", self.revolute_axes.len())?;
+        } else if !self.revolute_axes.is_empty() {
             return Err(ConfigError::invalid(
-                "platform.mechanism",
-                format!("{:?}", self.mechanism.as_str()),
-                "\"rps3\" (the only mechanism this version's IK stage implements)",
+                "platform.revolute_axes",
+                format!("{} entries", self.revolute_axes.len()),
+                format!("an empty list for mechanism {mechanism:?} (revolute axes are rps3 only)"),
             ));
         }
-        let n = self.actuator_count();
-        check::length("platform.base_joints_m", self.base_joints_m.len(), n)?;
-        check::length(
-            "platform.platform_joints_m",
-            self.platform_joints_m.len(),
-            n,
-        )?;
-        check::length("platform.revolute_axes", self.revolute_axes.len(), n)?;
-        check::length(
+        per_mechanism(
             "platform.leg_length_at_zero_stroke_m",
             self.leg_length_at_zero_stroke_m.len(),
-            n,
         )?;
         for (key, rows) in [
             ("platform.base_joints_m", &self.base_joints_m),
@@ -191,6 +211,40 @@ mod tests {
             assert!((stroke - 0.175).abs() < 1e-12, "leg {i}: {stroke}");
         }
         assert!((params.stroke_middle_m() - 0.175).abs() < 1e-15);
+    }
+
+    #[test]
+    fn every_mechanism_is_accepted_with_its_joint_count() {
+        for (mechanism, n) in [
+            (Mechanism::Psu3, 3),
+            (Mechanism::Spu3, 3),
+            (Mechanism::Spu4, 4),
+            (Mechanism::Stewart6, 6),
+        ] {
+            let params = PlatformParams {
+                mechanism,
+                base_joints_m: vec![[0.0; 3]; n],
+                platform_joints_m: vec![[0.0; 3]; n],
+                revolute_axes: Vec::new(),
+                leg_length_at_zero_stroke_m: vec![0.5; n],
+                ..PlatformParams::default()
+            };
+            assert_eq!(params.validate().map_err(|e| e.to_string()), Ok(()));
+            assert_eq!(params.actuator_count(), n);
+            let mut short = params.clone();
+            short.platform_joints_m.pop();
+            let err = short.validate().unwrap_err().to_string();
+            assert!(
+                err.contains("platform.platform_joints_m") && err.contains(&format!("exactly {n}")),
+                "{err}"
+            );
+            let axes = PlatformParams {
+                revolute_axes: vec![[1.0, 0.0, 0.0]; n],
+                ..params
+            };
+            let err = axes.validate().unwrap_err().to_string();
+            assert!(err.contains("platform.revolute_axes"), "{err}");
+        }
     }
 
     #[test]

@@ -9,12 +9,6 @@ pub enum IkError {
     /// The `[platform]` section failed its own validation.
     #[error("invalid [platform] parameters: {0}")]
     Config(#[from] efds_config::ConfigError),
-    /// The configured mechanism is not implemented by this IK.
-    #[error("mechanism `{mechanism}` is not implemented by this IK stage (only `rps3` is)")]
-    UnsupportedMechanism {
-        /// The config name of the mechanism.
-        mechanism: &'static str,
-    },
     /// A field of the input pose or rate is NaN or infinite.
     #[error("input `{field}` is not finite")]
     NotFinite {
@@ -44,5 +38,63 @@ pub enum IkError {
     Singular {
         /// The condition number found (infinite for a zero-length leg).
         condition_number: f64,
+    },
+    /// A prismatic leg has zero length at this pose.
+    #[error("leg of actuator {} (index {actuator_index}) has zero length at this pose", actuator_index + 1)]
+    ZeroLeg {
+        /// The actuator, 0-based.
+        actuator_index: usize,
+    },
+    /// psu3: the fixed link of a slider is shorter than the horizontal distance from its
+    /// slider axis to its platform joint, so no slider position reaches the joint.
+    #[error(
+        "link of actuator {} (index {actuator_index}) cannot reach its platform joint: \
+         horizontal distance {horizontal_m:.6} m, link length {link_length_m:.6} m",
+        actuator_index + 1
+    )]
+    LinkCannotReach {
+        /// The actuator, 0-based.
+        actuator_index: usize,
+        /// Horizontal distance from the slider axis through A_i to B_i, m.
+        horizontal_m: f64,
+        /// `platform.link_length_m`.
+        link_length_m: f64,
+    },
+    /// At the neutral pose an actuator is outside its stroke: the legs cannot reach.
+    #[error(
+        "at the neutral pose actuator {} (index {actuator_index}) needs stroke {stroke_m:.6} m, \
+         outside [{stroke_min_m}, {stroke_max_m}] m: check platform.leg_length_at_zero_stroke_m \
+         [{actuator_index}] and the joints",
+        actuator_index + 1
+    )]
+    NeutralOutOfStroke {
+        /// The actuator, 0-based.
+        actuator_index: usize,
+        /// The stroke the neutral pose needs, m.
+        stroke_m: f64,
+        /// `platform.stroke_min_m`.
+        stroke_min_m: f64,
+        /// `platform.stroke_max_m`.
+        stroke_max_m: f64,
+    },
+    /// Forward kinematics got a wrong number of strokes.
+    #[error("got {found} strokes; the mechanism has {expected} actuators")]
+    StrokeCount {
+        /// Strokes given.
+        found: usize,
+        /// Actuators of the mechanism.
+        expected: usize,
+    },
+    /// Forward kinematics did not converge (the strokes may have no pose, or the Newton
+    /// start was too far).
+    #[error(
+        "forward kinematics did not converge after {iterations} Newton iterations \
+         (largest stroke residual {residual_m:e} m)"
+    )]
+    FkNotConverged {
+        /// Iterations spent.
+        iterations: u32,
+        /// Largest |stroke(pose) − stroke|, m.
+        residual_m: f64,
     },
 }

@@ -57,11 +57,6 @@ impl Rps3Geometry {
     /// The geometry of validated `[platform]` parameters.
     pub(crate) fn from_params(params: &PlatformParams) -> Result<Self, IkError> {
         params.validate()?;
-        if params.mechanism != efds_config::platform::Mechanism::Rps3 {
-            return Err(IkError::UnsupportedMechanism {
-                mechanism: params.mechanism.as_str(),
-            });
-        }
         // `validate` checked the lengths; a mismatch here would be a bug of the config
         // crate, reported as the config error it is rather than a panic.
         let length_error = |key: &str, found: usize| {
@@ -222,9 +217,7 @@ impl Rps3Geometry {
             let leg_m = joints[i] - self.base_joints_m[i];
             let length_m = leg_m.norm();
             if length_m.is_nan() || length_m <= 1e-9 * self.length_scale_m {
-                return Err(IkError::Singular {
-                    condition_number: f64::INFINITY,
-                });
+                return Err(IkError::ZeroLeg { actuator_index: i });
             }
             leg_length_m[i] = length_m;
             let direction = leg_m / length_m;

@@ -128,7 +128,7 @@ fn neutral_pose_is_mid_stroke_without_parasitic_motion() {
         ),
         (0.0, 0.0, 0.0)
     );
-    assert_eq!(solution.stroke_m, ik.neutral_strokes_m());
+    assert_eq!(solution.strokes_m(), ik.neutral_strokes_m());
     assert!(solution.is_reachable());
 }
 
@@ -139,7 +139,7 @@ fn pure_heave_moves_every_stroke_by_the_heave() {
         let solution = ik
             .solve(&pose(heave, 0.0, 0.0), &PoseRate6::default())
             .unwrap();
-        for stroke in solution.stroke_m {
+        for stroke in solution.strokes_m() {
             assert!(
                 (stroke - (0.175 + heave)).abs() <= 1e-15,
                 "{heave}: {stroke}"
@@ -573,7 +573,10 @@ fn invalid_or_other_mechanisms_are_refused() {
         ..PlatformParams::default()
     };
     let err = Ik::new(&params).unwrap_err();
-    assert!(err.to_string().contains("platform.mechanism"), "{err}");
+    assert!(
+        err.to_string().contains("platform.base_joints_m") && err.to_string().contains("exactly 6"),
+        "{err}"
+    );
     let mut params = PlatformParams::default();
     params.revolute_axes.pop();
     assert!(matches!(Ik::new(&params), Err(IkError::Config(_))));

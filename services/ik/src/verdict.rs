@@ -2,6 +2,8 @@
 
 use core::fmt;
 
+use shared_types::MAX_ACTUATORS;
+
 /// The number of actuators of a 3-RPS platform.
 pub const RPS3_ACTUATORS: usize = 3;
 
@@ -51,14 +53,14 @@ impl fmt::Display for StrokeViolation {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Violations {
     /// `stroke[i]`: the violation of actuator index i, if any.
-    pub stroke: [Option<StrokeViolation>; RPS3_ACTUATORS],
+    pub stroke: [Option<StrokeViolation>; MAX_ACTUATORS],
 }
 
 impl Violations {
     /// Check each stroke against `[min, max]`, m. A stroke within `tolerance_m` outside a
     /// limit is accepted, so that rounding at exactly the limit does not flip the verdict.
     pub(crate) fn check(
-        stroke_m: &[f64; RPS3_ACTUATORS],
+        stroke_m: &[f64],
         stroke_min_m: f64,
         stroke_max_m: f64,
         tolerance_m: f64,
