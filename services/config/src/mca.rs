@@ -7,7 +7,9 @@
 //!
 //! Two parameter sets are documented:
 //!
-//! - [`McaParams::default`] (what `config/default.toml` holds), chosen for this rig:
+//! - [`McaParams::default`] (what `config/default.toml` holds), chosen for this rig
+//!   with `mca-design` (tools/mca-design: the gains and the heave corner by simulated
+//!   worst-case step responses; it prints exactly these values for the default rig):
 //!   the second-order filters of the dissertation's Table 3.18 (k_f, ω_n, ζ) for the
 //!   tilt-coordination low-passes and the roll/pitch-rate high-passes; a heave channel
 //!   of our own (Table 3.18's vertical filter, ω_n = 0.72 rad/s, would need about 0.9 m
@@ -135,6 +137,12 @@ pub struct McaParams {
     /// MCA 2: rate limit of the coupled high-frequency angle, °/s (below the watchdog's
     /// 30 °/s rate limit, so that an acceleration step does not make the platform jump).
     pub hf_rate_limit_deg_s: f64,
+    /// MCA 2: corner of the first-order low-pass after the coupled angle's rate limiter,
+    /// rad/s. A sampled input reaches the high-pass as steps, which it passes as steps;
+    /// the rate limiter turns them into ramps whose corners are jumps of angular rate
+    /// (unbounded stroke acceleration, refused by the watchdog); this low-pass bounds the
+    /// angular acceleration by ω_s·2·`hf_rate_limit_deg_s`.
+    pub hf_smoothing_omega_rad_s: f64,
 }
 
 impl Default for McaParams {
@@ -146,8 +154,9 @@ impl Default for McaParams {
             tilt_longitudinal_lp_order: 2,
             tilt_longitudinal_lp_omega_rad_s: 0.54,
             tilt_longitudinal_lp_damping: 1.0,
-            // Table 3.18, lateral acceleration: k_f 0.25, ω_n 0.63, ζ 1.5.
-            tilt_lateral_scale: 0.25,
+            // Table 3.18, lateral acceleration: ω_n 0.63, ζ 1.5; k_f 0.2 (printed 0.25) by
+            // `mca-design`: the largest gain that keeps a 0.5 g step inside ±7° uncapped.
+            tilt_lateral_scale: 0.2,
             tilt_lateral_lp_order: 2,
             tilt_lateral_lp_omega_rad_s: 0.63,
             tilt_lateral_lp_damping: 1.5,
@@ -172,15 +181,16 @@ impl Default for McaParams {
             heave_hp_damping: 1.1,
             heave_washout_omega_rad_s: 2.0,
             heave_limit_m: 0.03,
-            // eq. 3.83 / 3.86: second-order high-pass ω = 1 rad/s, ζ = 1; the gains of the
-            // tilt channels.
-            hf_longitudinal_scale: 0.2,
+            // eq. 3.83 / 3.86: second-order high-pass ω = 1 rad/s, ζ = 1; the gains by
+            // `mca-design` (a 0.5 g step and a 0.7 g, 0.4 Hz weave stay inside ±7°).
+            hf_longitudinal_scale: 0.15,
             hf_longitudinal_hp_omega_rad_s: 1.0,
             hf_longitudinal_hp_damping: 1.0,
-            hf_lateral_scale: 0.25,
+            hf_lateral_scale: 0.2,
             hf_lateral_hp_omega_rad_s: 1.0,
             hf_lateral_hp_damping: 1.0,
             hf_rate_limit_deg_s: 15.0,
+            hf_smoothing_omega_rad_s: 10.0,
         }
     }
 }
@@ -282,6 +292,10 @@ impl McaParams {
             (
                 "mca.hf_lateral_hp_omega_rad_s",
                 self.hf_lateral_hp_omega_rad_s,
+            ),
+            (
+                "mca.hf_smoothing_omega_rad_s",
+                self.hf_smoothing_omega_rad_s,
             ),
         ] {
             check::above(key, omega_rad_s, 0.0, MAX_OMEGA_RAD_S)?;

@@ -959,4 +959,78 @@ mod tests {
         ));
         assert!(SecondOrder::from_discrete([1.0, 0.0, 0.0], [1.0, f64::NAN, 0.0]).is_err());
     }
+
+    /// |H(jω)| of the standard continuous sections, closed forms.
+    fn continuous_second_order(pass: Pass, omega_n: f64, zeta: f64, omega: f64) -> f64 {
+        let denominator = (omega_n * omega_n - omega * omega).hypot(2.0 * zeta * omega_n * omega);
+        match pass {
+            Pass::LowPass => omega_n * omega_n / denominator,
+            Pass::HighPass => omega * omega / denominator,
+        }
+    }
+
+    fn continuous_first_order(pass: Pass, omega_c: f64, omega: f64) -> f64 {
+        let denominator = omega.hypot(omega_c);
+        match pass {
+            Pass::LowPass => omega_c / denominator,
+            Pass::HighPass => omega / denominator,
+        }
+    }
+
+    #[test]
+    fn frequency_responses_match_the_continuous_transfer_functions() {
+        // Tustin maps ω to (2/T)·tan(ωT/2) exactly; at 1 ms the warping is below 1e-4
+        // relative up to 10 rad/s, so the gains also match the unwarped closed form.
+        let warped = |omega: f64| 2.0 / T_S * (omega * T_S / 2.0).tan();
+        for pass in [Pass::LowPass, Pass::HighPass] {
+            for (omega_n, zeta) in [(0.54, 1.0), (0.63, 1.5), (1.0, 1.91), (5.0, 1.1)] {
+                let filter = SecondOrder::new(pass, omega_n, zeta, tustin()).unwrap();
+                for omega in [0.1, 0.5, 1.0, 3.0, 10.0] {
+                    let discrete = filter.gain_at(omega, T_S);
+                    let exact = continuous_second_order(pass, omega_n, zeta, warped(omega));
+                    assert!(
+                        (discrete - exact).abs() < 1e-7 * exact.max(1e-3),
+                        "{pass:?} ωn {omega_n} ζ {zeta} ω {omega}: {discrete} vs {exact}"
+                    );
+                    let plain = continuous_second_order(pass, omega_n, zeta, omega);
+                    assert!((discrete - plain).abs() < 1e-4 * plain.max(1e-3) + 1e-9);
+                }
+                // At ω_n the gain is 1/(2ζ) for both passes.
+                let at_corner = filter.gain_at(omega_n, T_S);
+                assert!((at_corner - 1.0 / (2.0 * zeta)).abs() < 1e-5, "{at_corner}");
+            }
+            for omega_c in [0.2, 1.0 / 0.7, 2.0 / 0.3] {
+                let filter = FirstOrder::new(pass, omega_c, tustin()).unwrap();
+                for omega in [0.1, 1.0, 10.0] {
+                    let discrete = filter.gain_at(omega, T_S);
+                    let exact = continuous_first_order(pass, omega_c, warped(omega));
+                    assert!(
+                        (discrete - exact).abs() < 1e-7 * exact,
+                        "{pass:?} {omega_c} {omega}"
+                    );
+                }
+                let at_corner = filter.gain_at(omega_c, T_S);
+                assert!((at_corner - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn second_order_step_responses_match_the_closed_forms() {
+        // Critically damped ω = 2 rad/s: low-pass 1 − (1 + ωt)e^(−ωt), high-pass (1 − ωt)e^(−ωt).
+        let omega = 2.0;
+        let mut low = SecondOrder::new(Pass::LowPass, omega, 1.0, tustin()).unwrap();
+        let mut high = SecondOrder::new(Pass::HighPass, omega, 1.0, tustin()).unwrap();
+        let (mut worst_low, mut worst_high): (f64, f64) = (0.0, 0.0);
+        for k in 0..10_000 {
+            let t = k as f64 * T_S;
+            let decay = (-omega * t).exp();
+            worst_low = worst_low.max((low.step(1.0) - (1.0 - (1.0 + omega * t) * decay)).abs());
+            // Sampled at t_k, the Tustin high-pass answers the first sample with b0 ≈ 1.
+            worst_high = worst_high.max((high.step(1.0) - (1.0 - omega * t) * decay).abs());
+        }
+        // Error of the bilinear transform at ωT = 2e-3: O(ωT) at the first samples.
+        assert!(worst_low < 2e-3, "{worst_low}");
+        assert!(worst_high < 2e-3, "{worst_high}");
+    }
 }

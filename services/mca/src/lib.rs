@@ -11,7 +11,7 @@
 //! ```text
 //! tilt   = ratelimit( cap_tilt( asin( clamp( LP(scale·f)/g, ±tilt_max_specific_force_g ) ) ) )
 //! onset  = ∫ HP(rate_scale · body rate) dt
-//! hf     = ratelimit( HP2(hf_scale·f)/g )                      (MCA 2 only)
+//! hf     = LP1_s( ratelimit( HP2(hf_scale·f)/g ) )             (MCA 2 only)
 //! angle  = cap_tilt( tilt + onset + hf )
 //! ```
 //!
@@ -28,14 +28,15 @@
 //! trapezoidal integrals at the sample). An axis held at its cap reports rate 0.
 
 pub mod filters;
+pub mod vestibular;
 
 use efds_config::mca::McaAlgorithm;
 use efds_config::{ConfigError, McaParams};
 use shared_types::{mca_flags, PlatformPose, Pose6, PoseRate6, VehicleMotion, GRAVITY_M_S2};
 
 use filters::{
-    Cascade, DoubleIntegrator, FilterError, Integrator, Pass, RateLimiter, SecondOrder, Section,
-    Tustin,
+    Cascade, DoubleIntegrator, FilterError, FirstOrder, Integrator, Pass, RateLimiter, SecondOrder,
+    Section, Tustin,
 };
 
 /// Why an [`Mca`] could not be built.
@@ -71,6 +72,11 @@ struct HighFrequencyCoupling {
     scale: f64,
     high_pass: SecondOrder,
     limiter: RateLimiter,
+    /// Smooths the rate-limited angle: its rate is continuous, its acceleration bounded
+    /// by ω_s·2·(rate limit), so the strokes' acceleration stays within the watchdog's.
+    smoothing: FirstOrder,
+    last_angle_rad: f64,
+    inverse_step_per_s: f64,
 }
 
 /// One angle axis (roll or pitch): tilt coordination, onset cue and, for MCA 2, the
@@ -124,11 +130,15 @@ impl AngleAxis {
             Some(coupling) => {
                 let high_passed_m_s2 = coupling.high_pass.step(coupling.scale * along_m_s2);
                 // Small-angle coupling: the onset of a specific force felt as a tilt.
-                let angle_rad = coupling.limiter.step(high_passed_m_s2 / GRAVITY_M_S2);
+                let limited_rad = coupling.limiter.step(high_passed_m_s2 / GRAVITY_M_S2);
                 if coupling.limiter.is_limited() {
                     *flags |= mca_flags::TILT_RATE_LIMITED;
                 }
-                (angle_rad, coupling.limiter.rate_per_s())
+                let angle_rad = coupling.smoothing.step(limited_rad);
+                let rate_rad_s =
+                    (angle_rad - coupling.last_angle_rad) * coupling.inverse_step_per_s;
+                coupling.last_angle_rad = angle_rad;
+                (angle_rad, rate_rad_s)
             }
             None => (0.0, 0.0),
         };
@@ -159,6 +169,8 @@ impl AngleAxis {
         if let Some(coupling) = &mut self.high_frequency {
             coupling.high_pass.reset();
             coupling.limiter.reset();
+            coupling.smoothing.reset();
+            coupling.last_angle_rad = 0.0;
         }
     }
 }
@@ -229,6 +241,10 @@ impl Mca {
                     .map_err(filter_error(channel))?,
                 limiter: RateLimiter::new(params.hf_rate_limit_deg_s.to_radians(), tick_period_s)
                     .map_err(filter_error(channel))?,
+                smoothing: FirstOrder::new(Pass::LowPass, params.hf_smoothing_omega_rad_s, tustin)
+                    .map_err(filter_error(channel))?,
+                last_angle_rad: 0.0,
+                inverse_step_per_s: 1.0 / tick_period_s,
             }))
         };
 

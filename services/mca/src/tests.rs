@@ -158,6 +158,7 @@ fn tilt_rate_never_exceeds_the_perception_threshold_for_a_half_g_step() {
 
     // A fast low-pass makes the rate limiter work: it ramps at exactly the threshold.
     let fast = McaParams {
+        tilt_lateral_scale: 0.25,
         tilt_lateral_lp_order: 1,
         tilt_lateral_lp_omega_rad_s: 10.0,
         ..McaParams::default()
@@ -481,4 +482,33 @@ fn bad_tick_period_and_parameters_are_refused_by_name() {
             .tick_period_s(),
         T_S
     );
+}
+
+#[test]
+fn mca2_coupled_angle_has_a_bounded_angular_acceleration() {
+    // A sampled 0.5 g braking step reaches the high-pass as a step, which it passes as a
+    // step; the rate limiter turns it into a ramp whose corners are jumps of rate. After
+    // the first-order smoothing (ω_s) the rate is continuous and its acceleration at most
+    // ω_s·2·(hf rate limit) = 10·2·15 °/s = 5.24 rad/s²; the slow tilt path adds at most
+    // A·ω² = asin(0.1)·0.54² = 0.029 rad/s². Unsmoothed (ω_s = 1000 rad/s) the first
+    // corner alone is a jump of ≈ 15 °/s within a tick: > 100 rad/s².
+    let braking = motion([-0.5 * G, 0.0, G], [0.0; 3]);
+    let max_acceleration = |params: McaParams| {
+        let mut core = Mca::new(&params, T_S).unwrap();
+        let poses = run(&mut core, &braking, 20.0);
+        poses
+            .windows(2)
+            .map(|w| ((w[1].rate.pitch_rad_s - w[0].rate.pitch_rad_s) / T_S).abs())
+            .fold(0.0_f64, f64::max)
+    };
+    let params = mca2(McaParams::default());
+    let bound = params.hf_smoothing_omega_rad_s * 2.0 * params.hf_rate_limit_deg_s.to_radians()
+        + 0.1_f64.asin() * 0.54 * 0.54;
+    let smoothed = max_acceleration(params.clone());
+    assert!(smoothed <= bound, "{smoothed} > {bound}");
+    let unsmoothed = max_acceleration(McaParams {
+        hf_smoothing_omega_rad_s: 1000.0,
+        ..params
+    });
+    assert!(unsmoothed > 100.0, "{unsmoothed}");
 }

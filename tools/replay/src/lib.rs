@@ -1,16 +1,37 @@
 //! The offline pipeline: input → vehicle → MCA → IK → watchdog in one thread with
 //! simulated time. The same cores as the processes, no shared memory, no clock: two runs
 //! with the same input give the same trace, byte for byte.
+//!
+//! [`run`] also takes recorded vehicle motion ([`motion::MotionTrack`]) in place of the
+//! driver and vehicle model, and can record what is needed for the cue-quality metrics
+//! ([`cue_quality`], [`metrics`]) and plots ([`plots`]): the vestibular model
+//! ([`efds_mca::vestibular`]) evaluated on the vehicle's motion and on the platform's
+//! (the pose the MCA commands, before the watchdog).
+
+pub mod metrics;
+pub mod motion;
+pub mod plots;
 
 use std::io::Write;
 
+use efds_config::mca::McaAlgorithm;
 use efds_config::Config;
 use efds_ik::Ik;
 use efds_input::InputCore;
+use efds_mca::vestibular::{
+    platform_angular_velocity, platform_specific_force, Perceived, Vestibular, VestibularModel,
+};
 use efds_mca::Mca;
 use efds_vehicle::VehicleModel;
 use efds_watchdog::Watchdog;
-use shared_types::{DriverInput, OperatorCommandKind, SampleHeader, VehicleMotion, WatchdogState};
+use serde::Serialize;
+use shared_types::{
+    mca_flags, DriverInput, OperatorCommandKind, SampleHeader, VehicleMotion, WatchdogState,
+    GRAVITY_M_S2,
+};
+
+use metrics::AxisMetrics;
+use motion::MotionTrack;
 
 /// Why a replay could not run.
 #[derive(Debug, thiserror::Error)]
@@ -40,6 +61,8 @@ pub struct ReplaySummary {
     pub max_platform_roll_rad: f64,
     /// Largest |platform pitch|, rad.
     pub max_platform_pitch_rad: f64,
+    /// Largest |platform heave|, m.
+    pub max_platform_heave_m: f64,
     /// Smallest and largest stroke over all actuators, m.
     pub stroke_range_m: (f64, f64),
     /// The watchdog's final state.
@@ -48,62 +71,298 @@ pub struct ReplaySummary {
     pub watchdog_limit_hits: u64,
 }
 
+/// Where the vehicle motion comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum MotionSource<'a> {
+    /// The driver input of `[input]` through the vehicle model; `csv_text` is the driver
+    /// CSV's contents when `[input]`'s source is csv.
+    Pipeline {
+        /// The driver CSV's text, if any.
+        csv_text: Option<&'a str>,
+    },
+    /// Recorded vehicle motion, resampled to the tick (its first sample at t = 0).
+    Recorded(&'a MotionTrack),
+}
+
+/// What else a replay does besides the trace.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayOptions {
+    /// Record the signals for the metrics and plots (and evaluate the vestibular model).
+    pub record: bool,
+    /// The vestibular model for the perceived signals.
+    pub vestibular: VestibularModel,
+    /// At most this many samples are recorded: longer runs record every n-th tick.
+    pub max_recorded_samples: usize,
+}
+
+impl Default for ReplayOptions {
+    fn default() -> Self {
+        Self {
+            record: true,
+            vestibular: VestibularModel::Meiry,
+            max_recorded_samples: 3_600_000,
+        }
+    }
+}
+
+/// The signals of a replay the metrics and plots need, one entry per recorded tick.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording {
+    /// Time between recorded samples, s.
+    pub step_s: f64,
+    /// The MCA run.
+    pub algorithm: Option<McaAlgorithm>,
+    /// The vestibular model evaluated.
+    pub vestibular: VestibularModel,
+    /// Time, s.
+    pub t_s: Vec<f64>,
+    /// The vehicle's roll and pitch, rad (integrated body rates for recorded motion).
+    pub vehicle_roll_pitch_rad: Vec<[f64; 2]>,
+    /// The platform's (MCA output) roll, pitch, rad, and heave, m.
+    pub platform_roll_pitch_heave: Vec<[f64; 3]>,
+    /// Actuator strokes (IK of the MCA output), m.
+    pub strokes_m: Vec<[f64; 3]>,
+    /// Perceived in the vehicle.
+    pub vehicle: Vec<Perceived>,
+    /// Perceived on the platform.
+    pub platform: Vec<Perceived>,
+    /// Roll, pitch and heave at a workspace (tilt or heave cap) or rate limit.
+    pub at_limit: Vec<[bool; 3]>,
+    /// The MCA's limit flags.
+    pub mca_flags: Vec<u32>,
+}
+
+/// A replay's summary and, when asked for, its recording.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReplayRun {
+    /// The summary.
+    pub summary: ReplaySummary,
+    /// The recording ([`ReplayOptions::record`]).
+    pub recording: Option<Recording>,
+}
+
 /// Run `duration_s` of simulated time with `config` (its `[input]` section chooses the
 /// scenario or CSV; `csv_text` is the CSV's contents when the source is csv), writing one
-/// trace row per tick to `out`.
+/// trace row per tick to `out`. No recording (see [`run`]).
 pub fn run_replay(
     config: &Config,
     csv_text: Option<&str>,
     duration_s: f64,
     out: &mut dyn Write,
 ) -> Result<ReplaySummary, ReplayError> {
+    let options = ReplayOptions {
+        record: false,
+        ..ReplayOptions::default()
+    };
+    run(
+        config,
+        MotionSource::Pipeline { csv_text },
+        &options,
+        duration_s,
+        out,
+    )
+    .map(|run| run.summary)
+}
+
+// One value per replay: the size difference does not matter.
+#[allow(clippy::large_enum_variant)]
+enum Driver<'a> {
+    Pipeline {
+        input: Box<InputCore>,
+        vehicle: Box<VehicleModel>,
+        input_every: u64,
+        held_input: DriverInput,
+        last_motion: Option<VehicleMotion>,
+    },
+    Recorded {
+        track: &'a MotionTrack,
+        roll_rad: f64,
+        pitch_rad: f64,
+        last_rates: [f64; 2],
+    },
+}
+
+/// The recorder's running state.
+struct Recorder {
+    every: u64,
+    vehicle: Vestibular,
+    platform: Vestibular,
+    last_heave_rate_m_s: f64,
+    last_tilt_rad: [f64; 2],
+    recording: Recording,
+}
+
+/// Run `duration_s` of simulated time from `source`, writing the trace to `out`, and
+/// record the signals for the metrics if `options.record`.
+pub fn run(
+    config: &Config,
+    source: MotionSource<'_>,
+    options: &ReplayOptions,
+    duration_s: f64,
+    out: &mut dyn Write,
+) -> Result<ReplayRun, ReplayError> {
     let tick_period_s = config.tick_period_s();
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
-    let input_every = u64::from(config.pipeline.input_period_ms) * 1_000_000 / period_ns.max(1);
     let setup = |stage: &'static str| {
         move |err: &dyn std::fmt::Display| ReplayError::Setup {
             stage,
             message: err.to_string(),
         }
     };
-    let mut input = InputCore::new(&config.input, config.vehicle.steering_ratio, csv_text)
-        .map_err(|e| setup("driver input")(&e))?;
-    let mut vehicle = VehicleModel::new(&config.vehicle, tick_period_s)
-        .map_err(|e| setup("vehicle model")(&e))?;
+    let mut driver = match source {
+        MotionSource::Pipeline { csv_text } => Driver::Pipeline {
+            input: Box::new(
+                InputCore::new(&config.input, config.vehicle.steering_ratio, csv_text)
+                    .map_err(|e| setup("driver input")(&e))?,
+            ),
+            vehicle: Box::new(
+                VehicleModel::new(&config.vehicle, tick_period_s)
+                    .map_err(|e| setup("vehicle model")(&e))?,
+            ),
+            input_every: (u64::from(config.pipeline.input_period_ms) * 1_000_000
+                / period_ns.max(1))
+            .max(1),
+            held_input: DriverInput::default(),
+            last_motion: None,
+        },
+        MotionSource::Recorded(track) => Driver::Recorded {
+            track,
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+            last_rates: [0.0; 2],
+        },
+    };
     let mut mca = Mca::new(&config.mca, tick_period_s).map_err(|e| setup("MCA")(&e))?;
     let mut ik = Ik::new(&config.platform).map_err(|e| setup("kinematics")(&e))?;
     let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, tick_period_s);
 
     writeln!(out, "{TRACE_HEADER}")?;
     let ticks = (duration_s / tick_period_s).round() as u64;
-    let mut held_input = DriverInput::default();
-    let mut last_motion: Option<VehicleMotion> = None;
+    let mut recorder = if options.record {
+        let vestibular = |_| {
+            Vestibular::new(options.vestibular, tick_period_s)
+                .map_err(|e| setup("vestibular model")(&e))
+        };
+        let every = ticks
+            .div_ceil(options.max_recorded_samples.max(1) as u64)
+            .max(1);
+        Some(Recorder {
+            every,
+            vehicle: vestibular(())?,
+            platform: vestibular(())?,
+            last_heave_rate_m_s: 0.0,
+            last_tilt_rad: [0.0; 2],
+            recording: Recording {
+                step_s: tick_period_s * every as f64,
+                algorithm: Some(config.mca.algorithm),
+                vestibular: options.vestibular,
+                ..Recording::default()
+            },
+        })
+    } else {
+        None
+    };
     let mut summary = ReplaySummary {
         stroke_range_m: (f64::INFINITY, f64::NEG_INFINITY),
         ..ReplaySummary::default()
     };
+    let max_tilt_rad = config.mca.max_tilt_rad();
+    let tilt_rate_limits_rad_s = [
+        config.mca.tilt_roll_rate_limit_deg_s.to_radians(),
+        config.mca.tilt_pitch_rate_limit_deg_s.to_radians(),
+    ];
     let mut operator = Some(OperatorCommandKind::Start);
     for tick in 1..=ticks {
         let t_origin_ns = tick * period_ns;
-        // The input runs at the start of every input period, as its process does.
-        if (tick - 1) % input_every.max(1) == 0 {
-            let t_input_s = (tick - 1) as f64 * tick_period_s;
-            held_input = input.step(t_input_s, last_motion.as_ref());
-        }
-        let mut motion = vehicle.step(&held_input);
+        let t_s = tick as f64 * tick_period_s;
+        let (mut motion, driver_input, vehicle_angles) = match &mut driver {
+            Driver::Pipeline {
+                input,
+                vehicle,
+                input_every,
+                held_input,
+                last_motion,
+            } => {
+                // The input runs at the start of every input period, as its process does.
+                if (tick - 1) % *input_every == 0 {
+                    let t_input_s = (tick - 1) as f64 * tick_period_s;
+                    *held_input = input.step(t_input_s, last_motion.as_ref());
+                }
+                let motion = vehicle.step(held_input);
+                *last_motion = Some(motion);
+                (motion, *held_input, [motion.roll_rad, motion.pitch_rad])
+            }
+            Driver::Recorded {
+                track,
+                roll_rad,
+                pitch_rad,
+                last_rates,
+            } => {
+                let motion = track.motion(track.start_s() + t_s);
+                let [p, q, _] = motion.angular_velocity_rad_s;
+                *roll_rad += 0.5 * tick_period_s * (p + last_rates[0]);
+                *pitch_rad += 0.5 * tick_period_s * (q + last_rates[1]);
+                *last_rates = [p, q];
+                (motion, DriverInput::default(), [*roll_rad, *pitch_rad])
+            }
+        };
         motion.header = SampleHeader::for_sample::<VehicleMotion>(tick, t_origin_ns);
         let mut pose = mca.step(&motion);
         pose.header = motion.header;
         let mut command = ik.step(&pose);
         command.header = motion.header;
         let output = watchdog.step(t_origin_ns, operator.take(), Some(&command), None);
-        last_motion = Some(motion);
+
+        if let Some(rec) = &mut recorder {
+            let p = &pose.pose;
+            let heave_acceleration_m_s2 =
+                (pose.rate.heave_m_s - rec.last_heave_rate_m_s) / tick_period_s;
+            rec.last_heave_rate_m_s = pose.rate.heave_m_s;
+            let perceived_vehicle = rec.vehicle.step(
+                motion.angular_velocity_rad_s,
+                motion.specific_force_head_m_s2,
+            );
+            let perceived_platform = rec.platform.step(
+                platform_angular_velocity(p.roll_rad, pose.rate.roll_rad_s, pose.rate.pitch_rad_s),
+                platform_specific_force(p.roll_rad, p.pitch_rad, heave_acceleration_m_s2),
+            );
+            let mut rate_limited = [false; 2];
+            for axis in 0..2 {
+                let tilt_rate_rad_s =
+                    (pose.tilt_coordination_rad[axis] - rec.last_tilt_rad[axis]) / tick_period_s;
+                rate_limited[axis] =
+                    tilt_rate_rad_s.abs() >= tilt_rate_limits_rad_s[axis] * (1.0 - 1e-6);
+            }
+            rec.last_tilt_rad = pose.tilt_coordination_rad;
+            let capped = |angle_rad: f64| angle_rad.abs() >= max_tilt_rad * (1.0 - 1e-9);
+            if tick % rec.every == 0 {
+                let r = &mut rec.recording;
+                r.t_s.push(t_s);
+                r.vehicle_roll_pitch_rad.push(vehicle_angles);
+                r.platform_roll_pitch_heave
+                    .push([p.roll_rad, p.pitch_rad, p.heave_m]);
+                r.strokes_m.push([
+                    command.stroke_m[0],
+                    command.stroke_m[1],
+                    command.stroke_m[2],
+                ]);
+                r.vehicle.push(perceived_vehicle);
+                r.platform.push(perceived_platform);
+                r.at_limit.push([
+                    capped(p.roll_rad) || rate_limited[0],
+                    capped(p.pitch_rad) || rate_limited[1],
+                    p.heave_m.abs() >= config.mca.heave_limit_m * (1.0 - 1e-9),
+                ]);
+                r.mca_flags.push(pose.limit_flags);
+            }
+        }
 
         let setpoint = &output.setpoint;
         summary.max_platform_roll_rad = summary.max_platform_roll_rad.max(pose.pose.roll_rad.abs());
         summary.max_platform_pitch_rad = summary
             .max_platform_pitch_rad
             .max(pose.pose.pitch_rad.abs());
+        summary.max_platform_heave_m = summary.max_platform_heave_m.max(pose.pose.heave_m.abs());
         for stroke in &command.stroke_m[..3] {
             summary.stroke_range_m.0 = summary.stroke_range_m.0.min(*stroke);
             summary.stroke_range_m.1 = summary.stroke_range_m.1.max(*stroke);
@@ -113,7 +372,7 @@ pub fn run_replay(
         writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            tick as f64 * tick_period_s,
+            t_s,
             f[0],
             f[1],
             f[2],
@@ -127,9 +386,9 @@ pub fn run_replay(
             command.stroke_m[0],
             command.stroke_m[1],
             command.stroke_m[2],
-            held_input.steering_wheel_angle_rad,
-            held_input.throttle_ratio,
-            held_input.brake_ratio,
+            driver_input.steering_wheel_angle_rad,
+            driver_input.throttle_ratio,
+            driver_input.brake_ratio,
             motion.position_world_m[0],
             motion.position_world_m[1],
             motion.roll_rad,
@@ -143,5 +402,130 @@ pub fn run_replay(
         summary.final_watchdog_state = Some(watchdog.state());
         summary.watchdog_limit_hits = output.status.limit_hits.iter().sum();
     }
-    Ok(summary)
+    Ok(ReplayRun {
+        summary,
+        recording: recorder.map(|r| r.recording),
+    })
+}
+
+/// Perception threshold of roll rate, rad/s (Table 3.17, Meiry: 3 °/s).
+pub const ROLL_RATE_THRESHOLD_RAD_S: f64 = 3.0 * std::f64::consts::PI / 180.0;
+/// Perception threshold of pitch rate, rad/s (Table 3.17, Meiry: 3.6 °/s).
+pub const PITCH_RATE_THRESHOLD_RAD_S: f64 = 3.6 * std::f64::consts::PI / 180.0;
+/// Perception threshold of specific force, m/s² (Table 3.17: heave 0.01 g; used for
+/// f_x and f_y too, where the table is silent).
+pub const SPECIFIC_FORCE_THRESHOLD_M_S2: f64 = 0.01 * GRAVITY_M_S2;
+/// The cross-correlation delay is searched over ±this, s.
+pub const MAX_DELAY_S: f64 = 5.0;
+
+/// Fractions of the recorded time each MCA limit flag was set.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlagFractions {
+    /// A tilt (or MCA 2's coupled angle) was rate-limited.
+    pub tilt_rate_limited: f64,
+    /// Tilt or the total angle was capped.
+    pub tilt_capped: f64,
+    /// Heave was held at its limit.
+    pub heave_limited: f64,
+    /// The asin argument was clamped.
+    pub asin_saturated: f64,
+}
+
+/// The cue quality of a replay, as written to `metrics.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CueQuality {
+    /// The MCA.
+    pub mca: &'static str,
+    /// The vestibular model.
+    pub vestibular: &'static str,
+    /// Sample period of the signals compared, s.
+    pub step_s: f64,
+    /// Number of samples compared.
+    pub samples: usize,
+    /// Perceived angular velocity about x.
+    pub roll: AxisMetrics,
+    /// Perceived angular velocity about y.
+    pub pitch: AxisMetrics,
+    /// Perceived vertical specific force (minus g).
+    pub heave: AxisMetrics,
+    /// Perceived longitudinal specific force.
+    pub f_x: AxisMetrics,
+    /// Perceived lateral specific force.
+    pub f_y: AxisMetrics,
+    /// The MCA's limit flags.
+    pub mca_flag_fractions: FlagFractions,
+}
+
+/// The cue-quality metrics of a recording.
+pub fn cue_quality(recording: &Recording) -> CueQuality {
+    let r = recording;
+    let column = |perceived: &[Perceived], f: &dyn Fn(&Perceived) -> f64| -> Vec<f64> {
+        perceived.iter().map(f).collect()
+    };
+    let limit = |axis: usize| -> Vec<bool> { r.at_limit.iter().map(|l| l[axis]).collect() };
+    let axis = |signal: &'static str,
+                unit: &'static str,
+                threshold: f64,
+                f: &dyn Fn(&Perceived) -> f64,
+                at_limit: Vec<bool>| {
+        AxisMetrics::compute(
+            signal,
+            unit,
+            threshold,
+            &column(&r.vehicle, f),
+            &column(&r.platform, f),
+            &at_limit,
+            r.step_s,
+            MAX_DELAY_S,
+        )
+    };
+    let flag =
+        |bit: u32| metrics::fraction(&r.mca_flags.iter().map(|f| f & bit != 0).collect::<Vec<_>>());
+    CueQuality {
+        mca: r.algorithm.map_or("-", McaAlgorithm::as_str),
+        vestibular: r.vestibular.as_str(),
+        step_s: r.step_s,
+        samples: r.t_s.len(),
+        roll: axis(
+            "perceived angular velocity about x",
+            "rad/s",
+            ROLL_RATE_THRESHOLD_RAD_S,
+            &|p| p.angular_velocity_rad_s[0],
+            limit(0),
+        ),
+        pitch: axis(
+            "perceived angular velocity about y",
+            "rad/s",
+            PITCH_RATE_THRESHOLD_RAD_S,
+            &|p| p.angular_velocity_rad_s[1],
+            limit(1),
+        ),
+        heave: axis(
+            "perceived vertical specific force minus g",
+            "m/s2",
+            SPECIFIC_FORCE_THRESHOLD_M_S2,
+            &|p| p.specific_force_m_s2[2],
+            limit(2),
+        ),
+        f_x: axis(
+            "perceived longitudinal specific force",
+            "m/s2",
+            SPECIFIC_FORCE_THRESHOLD_M_S2,
+            &|p| p.specific_force_m_s2[0],
+            limit(1),
+        ),
+        f_y: axis(
+            "perceived lateral specific force",
+            "m/s2",
+            SPECIFIC_FORCE_THRESHOLD_M_S2,
+            &|p| p.specific_force_m_s2[1],
+            limit(0),
+        ),
+        mca_flag_fractions: FlagFractions {
+            tilt_rate_limited: flag(mca_flags::TILT_RATE_LIMITED),
+            tilt_capped: flag(mca_flags::TILT_CAPPED),
+            heave_limited: flag(mca_flags::HEAVE_LIMITED),
+            asin_saturated: flag(mca_flags::ASIN_SATURATED),
+        },
+    }
 }

@@ -1,5 +1,6 @@
-//! `replay`: the EFDS cores in one thread with simulated time, for a scripted manoeuvre or
-//! a recorded driver input, as fast as the machine allows. Writes `DIR/trace.csv`.
+//! `replay`: the EFDS cores in one thread with simulated time, for a scripted manoeuvre, a
+//! recorded driver input or recorded vehicle motion, as fast as the machine allows.
+//! Writes `DIR/trace.csv`, `DIR/metrics.json` (cue quality) and the PNG plots.
 
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -8,7 +9,11 @@ use std::process::ExitCode;
 use anyhow::{bail, Context};
 use clap::Parser;
 use efds_config::input::InputSourceKind;
+use efds_config::mca::McaAlgorithm;
 use efds_config::Config;
+use efds_mca::vestibular::VestibularModel;
+use efds_replay::motion::MotionTrack;
+use efds_replay::{MotionSource, ReplayOptions};
 
 /// Replay a manoeuvre or a recorded driver input through the EFDS cores offline.
 #[derive(Debug, Parser)]
@@ -18,14 +23,25 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// A scripted manoeuvre by name (e.g. double-lane-change, braking).
-    #[arg(long, value_name = "NAME", conflicts_with = "driver_csv")]
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["driver_csv", "motion"])]
     scenario: Option<String>,
     /// A recorded driver input (t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,...).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "motion")]
     driver_csv: Option<PathBuf>,
-    /// Simulated time to run, s.
+    /// Recorded vehicle motion in place of driver and vehicle model: a CSV with
+    /// t_s,f_x_m_s2,f_y_m_s2,f_z_m_s2,roll_rate_rad_s,pitch_rate_rad_s,yaw_rate_rad_s
+    /// (any sample rate, resampled to the tick; f_z includes gravity).
+    #[arg(long, value_name = "FILE")]
+    motion: Option<PathBuf>,
+    /// The motion-cueing algorithm, overriding `[mca] algorithm`: mca1 or mca2.
+    #[arg(long, value_name = "NAME")]
+    mca: Option<String>,
+    /// The vestibular model for the cue-quality metrics: meiry, reid-nahon or zacharias.
+    #[arg(long, value_name = "NAME", default_value = "meiry")]
+    vestibular: String,
+    /// Simulated time to run, s (with --motion: the recording's length when left out).
     #[arg(long, value_name = "SECS")]
-    duration: f64,
+    duration: Option<f64>,
     /// Output directory (created if missing); the trace goes to DIR/trace.csv.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -33,11 +49,27 @@ struct Args {
 
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
-    if !(args.duration.is_finite() && args.duration > 0.0 && args.duration <= 86_400.0) {
-        bail!(
-            "--duration {}: expected seconds from more than 0 to 86400",
-            args.duration
-        );
+    let vestibular = VestibularModel::from_name(&args.vestibular).with_context(|| {
+        format!(
+            "--vestibular {:?}: expected one of meiry, reid-nahon, zacharias",
+            args.vestibular
+        )
+    })?;
+    let track = match &args.motion {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read the motion CSV {}", path.display()))?;
+            Some(MotionTrack::parse(&text).with_context(|| format!("in {}", path.display()))?)
+        }
+        None => None,
+    };
+    let duration = match (args.duration, &track) {
+        (Some(d), _) => d,
+        (None, Some(track)) => track.duration_s(),
+        (None, None) => bail!("--duration SECS is required (except with --motion)"),
+    };
+    if !(duration.is_finite() && duration > 0.0 && duration <= 86_400.0) {
+        bail!("--duration {duration}: expected seconds from more than 0 to 86400");
     }
     let mut config = match &args.config {
         Some(path) => Config::load(path)?,
@@ -51,9 +83,16 @@ fn run() -> anyhow::Result<()> {
         config.input.source = InputSourceKind::Csv;
         config.input.csv_path = path.display().to_string();
     }
+    if let Some(name) = &args.mca {
+        config.mca.algorithm = match name.as_str() {
+            "mca1" => McaAlgorithm::Mca1,
+            "mca2" => McaAlgorithm::Mca2,
+            other => bail!("--mca {other:?}: expected mca1 or mca2"),
+        };
+    }
     config.validate()?;
     let csv_text = match config.input.source {
-        InputSourceKind::Csv => Some(
+        InputSourceKind::Csv if track.is_none() => Some(
             std::fs::read_to_string(&config.input.csv_path)
                 .with_context(|| format!("cannot read the driver CSV {}", config.input.csv_path))?,
         ),
@@ -66,16 +105,26 @@ fn run() -> anyhow::Result<()> {
         .with_context(|| format!("cannot create {}", trace_path.display()))?;
     let mut writer = BufWriter::new(file);
     let started = std::time::Instant::now();
-    let summary =
-        efds_replay::run_replay(&config, csv_text.as_deref(), args.duration, &mut writer)?;
+    let source = match &track {
+        Some(track) => MotionSource::Recorded(track),
+        None => MotionSource::Pipeline {
+            csv_text: csv_text.as_deref(),
+        },
+    };
+    let options = ReplayOptions {
+        vestibular,
+        ..ReplayOptions::default()
+    };
+    let run = efds_replay::run(&config, source, &options, duration, &mut writer)?;
     std::io::Write::flush(&mut writer).context("cannot write the trace")?;
     let wall_s = started.elapsed().as_secs_f64();
+    let summary = run.summary;
     println!(
         "replay: {} ticks ({:.1} s simulated) in {:.2} s wall ({:.0}x real time) -> {}",
         summary.ticks,
-        args.duration,
+        duration,
         wall_s,
-        args.duration / wall_s.max(1e-9),
+        duration / wall_s.max(1e-9),
         trace_path.display()
     );
     println!(
@@ -87,7 +136,40 @@ fn run() -> anyhow::Result<()> {
         summary.final_watchdog_state.map_or("-", |s| s.as_str()),
         summary.watchdog_limit_hits
     );
+    if let Some(recording) = &run.recording {
+        let quality = efds_replay::cue_quality(recording);
+        let metrics_path = args.out.join("metrics.json");
+        let json = serde_json::to_string_pretty(&quality).context("cannot encode the metrics")?;
+        std::fs::write(&metrics_path, json + "\n")
+            .with_context(|| format!("cannot write {}", metrics_path.display()))?;
+        println!(
+            "replay: {} ({}, {}): delay pitch {} s, f_x {} s; correlation roll {}, pitch {} -> {}",
+            quality.mca,
+            quality.vestibular,
+            if track.is_some() {
+                "recorded motion"
+            } else {
+                "pipeline"
+            },
+            show(quality.pitch.delay_s),
+            show(quality.f_x.delay_s),
+            show(quality.roll.correlation),
+            show(quality.pitch.correlation),
+            metrics_path.display()
+        );
+        match efds_replay::plots::write_plots(recording, &args.out) {
+            Ok(paths) => {
+                let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+                println!("replay: plots {}", names.join(", "));
+            }
+            Err(err) => eprintln!("replay: warning: no plots: {err}"),
+        }
+    }
     Ok(())
+}
+
+fn show(value: Option<f64>) -> String {
+    value.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"))
 }
 
 fn main() -> ExitCode {
