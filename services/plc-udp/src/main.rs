@@ -108,6 +108,7 @@ fn run() -> anyhow::Result<()> {
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
     let park_after_ns = u64::from(config.plc.park_after_silence_ms) * 1_000_000;
     let status_timeout_ns = u64::from(config.plc.status_timeout_ms) * 1_000_000;
+    let own_gap_ns = (config.watchdog.stale_after_ms * 1e6) as u64;
 
     let mut stats = LoopStats::new()?;
     let mut window = LatencyHistogram::new()?;
@@ -129,10 +130,11 @@ fn run() -> anyhow::Result<()> {
 
     while !context.shutdown.requested() {
         approved.wait(Duration::from_millis(1))?;
-        // If plc-udp itself did not run for longer than the silence limit (the machine
-        // stalled), the silence it did not see is not the watchdog's: restart the count.
+        // If plc-udp itself did not run for longer than the freshness limit (the machine
+        // stalled), the setpoints queued meanwhile are stale and the silence it did not see
+        // is not the watchdog's: restart the count from now.
         let woke_ns = monotonic_ns();
-        if woke_ns.saturating_sub(last_loop_ns) > park_after_ns {
+        if woke_ns.saturating_sub(last_loop_ns) > own_gap_ns {
             last_approved_ns = woke_ns;
         }
         last_loop_ns = woke_ns;
