@@ -248,10 +248,9 @@ mod tests {
     use super::*;
 
     fn key_of(err: ConfigError) -> String {
-        match err {
-            ConfigError::Invalid { key, .. } => key,
-            other => panic!("not an invalid value: {other}"),
-        }
+        err.key()
+            .map(str::to_string)
+            .unwrap_or_else(|| panic!("not an invalid value: {err}"))
     }
 
     #[test]

@@ -62,6 +62,14 @@ pub enum ConfigError {
 }
 
 impl ConfigError {
+    /// The key an invalid value was found at (`None` for read and parse errors).
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ConfigError::Invalid { key, .. } => Some(key),
+            ConfigError::Read { .. } | ConfigError::Parse { .. } => None,
+        }
+    }
+
     /// An invalid value.
     pub fn invalid(
         key: impl Into<String>,

@@ -26,11 +26,5 @@ fn run() -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("ik: error: {err:#}");
-            ExitCode::FAILURE
-        }
-    }
+    efds_runtime::cli::exit_code("ik", run())
 }

@@ -72,11 +72,5 @@ fn run() -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("input: error: {err:#}");
-            ExitCode::FAILURE
-        }
-    }
+    efds_runtime::cli::exit_code("input", run())
 }

@@ -27,11 +27,5 @@ fn run() -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("mca: error: {err:#}");
-            ExitCode::FAILURE
-        }
-    }
+    efds_runtime::cli::exit_code("mca", run())
 }

@@ -306,11 +306,5 @@ fn drain_status(link: &Link, buffer: &mut [u8; 1500], status: &mut PlcStatus, no
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("plc-udp: error: {err:#}");
-            ExitCode::FAILURE
-        }
-    }
+    efds_runtime::cli::exit_code("plc-udp", run())
 }

@@ -84,3 +84,15 @@ pub fn start_stage(stage: StageId, args: &StageArgs) -> anyhow::Result<StageCont
         placement,
     })
 }
+
+/// The end of every process's `main`: the error, if any, printed once with the process's
+/// name and its causes, and the exit status (0 or 1).
+pub fn exit_code(process: &str, result: anyhow::Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("{process}: error: {err:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

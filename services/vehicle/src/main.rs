@@ -60,11 +60,5 @@ fn run() -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(err) => {
-            eprintln!("vehicle: error: {err:#}");
-            ExitCode::FAILURE
-        }
-    }
+    efds_runtime::cli::exit_code("vehicle", run())
 }
