@@ -19,7 +19,7 @@ pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
 /// The header every sample starts with.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::SampleHeader.v1")]
+#[type_name("efds::SampleHeader.v2")]
 pub struct SampleHeader {
     /// The vehicle tick this sample derives from (1 ms ticks since the vehicle started;
     /// the input process uses the last vehicle tick it saw, 0 before the first).
@@ -28,6 +28,14 @@ pub struct SampleHeader {
     pub t_origin_ns: u64,
     /// Monotonic time at which this sample was published, ns.
     pub t_publish_ns: u64,
+    /// The `t_publish_ns` of the input sample this one was computed from, ns (0: none).
+    /// For the vehicle, whose input is its timer, 0; with `t_input_receive_ns` it gives the
+    /// hop latency from the upstream stage to this one without any extra message.
+    pub t_input_publish_ns: u64,
+    /// Monotonic time at which this stage took that input off its subscriber, ns (0: none).
+    /// For the vehicle: when its timer woke for this tick (minus `t_origin_ns`: the timer's
+    /// lateness).
+    pub t_input_receive_ns: u64,
     /// Per-publisher sequence number, +1 per sample published, starting at 1.
     pub sequence: u32,
     /// The layout version of the sample (equals its `Sample::LAYOUT_VERSION`).
@@ -41,6 +49,8 @@ impl SampleHeader {
             tick,
             t_origin_ns,
             t_publish_ns: 0,
+            t_input_publish_ns: 0,
+            t_input_receive_ns: 0,
             sequence: 0,
             layout_version: S::LAYOUT_VERSION,
         }
@@ -67,7 +77,7 @@ macro_rules! impl_sample {
 /// The driver's controls, every 20 ms, from the input process.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::DriverInput.v1")]
+#[type_name("efds::DriverInput.v2")]
 pub struct DriverInput {
     /// Common header.
     pub header: SampleHeader,
@@ -90,12 +100,12 @@ pub struct DriverInput {
     /// 1 when the scripted manoeuvre or the playback has reached its end, else 0.
     pub finished: u32,
 }
-impl_sample!(DriverInput, 1, 88);
+impl_sample!(DriverInput, 2, 104);
 
 /// The vehicle's motion at the driver's head, every 1 ms, from the vehicle process.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::VehicleMotion.v1")]
+#[type_name("efds::VehicleMotion.v2")]
 pub struct VehicleMotion {
     /// Common header.
     pub header: SampleHeader,
@@ -130,7 +140,7 @@ pub struct VehicleMotion {
     /// Reserved, 0.
     pub reserved: u32,
 }
-impl_sample!(VehicleMotion, 1, 192);
+impl_sample!(VehicleMotion, 2, 208);
 
 /// A pose of the platform relative to its neutral pose.
 #[repr(C)]
@@ -173,7 +183,7 @@ pub struct PoseRate6 {
 /// The wanted platform pose, from the MCA, every 1 ms.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::PlatformPose.v1")]
+#[type_name("efds::PlatformPose.v2")]
 pub struct PlatformPose {
     /// Common header.
     pub header: SampleHeader,
@@ -189,7 +199,7 @@ pub struct PlatformPose {
     /// Reserved, 0.
     pub reserved: u32,
 }
-impl_sample!(PlatformPose, 1, 152);
+impl_sample!(PlatformPose, 2, 168);
 
 /// MCA limit flags (bits of [`PlatformPose::limit_flags`]).
 pub mod mca_flags {
@@ -206,7 +216,7 @@ pub mod mca_flags {
 /// The actuator strokes for the wanted pose, from the IK, every 1 ms.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::ActuatorCommand.v1")]
+#[type_name("efds::ActuatorCommand.v2")]
 pub struct ActuatorCommand {
     /// Common header.
     pub header: SampleHeader,
@@ -226,12 +236,12 @@ pub struct ActuatorCommand {
     /// 1 when the IK found the pose reachable within the stroke limits, else 0.
     pub reachable: u32,
 }
-impl_sample!(ActuatorCommand, 1, 240);
+impl_sample!(ActuatorCommand, 2, 256);
 
 /// The setpoint the watchdog approved, the only thing plc-udp will ever encode.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::ApprovedSetpoint.v1")]
+#[type_name("efds::ApprovedSetpoint.v2")]
 pub struct ApprovedSetpoint {
     /// Common header (tick and origin of the command it answers; in states without a
     /// live command, the last command's tick and the watchdog's own clock).
@@ -249,12 +259,12 @@ pub struct ApprovedSetpoint {
     /// Reserved, 0.
     pub reserved: u32,
 }
-impl_sample!(ApprovedSetpoint, 1, 144);
+impl_sample!(ApprovedSetpoint, 2, 160);
 
 /// The watchdog's state, counters and last transition, every tick it runs.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::WatchdogStatus.v1")]
+#[type_name("efds::WatchdogStatus.v2")]
 pub struct WatchdogStatus {
     /// Common header.
     pub header: SampleHeader,
@@ -277,12 +287,12 @@ pub struct WatchdogStatus {
     /// The limit that caused the latched fault, [`crate::LimitKind`] code, or u32::MAX.
     pub fault_limit: u32,
 }
-impl_sample!(WatchdogStatus, 1, 208);
+impl_sample!(WatchdogStatus, 2, 224);
 
 /// The PLC's status as plc-udp last received it, plus the link's own counters.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::PlcStatus.v1")]
+#[type_name("efds::PlcStatus.v2")]
 pub struct PlcStatus {
     /// Common header (tick of the last approved setpoint sent).
     pub header: SampleHeader,
@@ -326,12 +336,12 @@ pub struct PlcStatus {
     /// The PLC's fault bits.
     pub fault_bits: u32,
 }
-impl_sample!(PlcStatus, 1, 208);
+impl_sample!(PlcStatus, 2, 224);
 
 /// A command of the operator or the supervisor to the watchdog.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::OperatorCommand.v1")]
+#[type_name("efds::OperatorCommand.v2")]
 pub struct OperatorCommand {
     /// Common header (tick 0; origin = publish time).
     pub header: SampleHeader,
@@ -340,12 +350,12 @@ pub struct OperatorCommand {
     /// Reserved, 0.
     pub reserved: u32,
 }
-impl_sample!(OperatorCommand, 1, 40);
+impl_sample!(OperatorCommand, 2, 56);
 
 /// A process's liveness and loop statistics, about every 100 ms.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::StageHeartbeat.v1")]
+#[type_name("efds::StageHeartbeat.v2")]
 pub struct StageHeartbeat {
     /// Common header (last tick processed).
     pub header: SampleHeader,
@@ -375,7 +385,7 @@ pub struct StageHeartbeat {
     /// 1 once the stage has opened all its ports and entered its loop.
     pub ready: u32,
 }
-impl_sample!(StageHeartbeat, 1, 104);
+impl_sample!(StageHeartbeat, 2, 120);
 
 #[cfg(test)]
 mod tests {
@@ -405,8 +415,8 @@ mod tests {
     }
 
     #[test]
-    fn header_is_first_and_32_bytes() {
-        assert_eq!(core::mem::size_of::<SampleHeader>(), 32);
+    fn header_is_first_and_48_bytes() {
+        assert_eq!(core::mem::size_of::<SampleHeader>(), 48);
         let motion = VehicleMotion::default();
         let base = &motion as *const VehicleMotion as usize;
         let header = &motion.header as *const SampleHeader as usize;
@@ -415,33 +425,33 @@ mod tests {
 
     #[test]
     fn sizes_are_the_sum_of_their_fields() {
-        // Independent count of each layout: header 32 bytes, f64/u64 8, u32/i32 4.
-        assert_eq!(core::mem::size_of::<DriverInput>(), 32 + 5 * 8 + 4 * 4);
+        // Independent count of each layout: header 48 bytes, f64/u64 8, u32/i32 4.
+        assert_eq!(core::mem::size_of::<DriverInput>(), 48 + 5 * 8 + 4 * 4);
         assert_eq!(
             core::mem::size_of::<VehicleMotion>(),
-            32 + 8 + 3 * 3 * 8 + 4 * 8 + 2 * 8 + 3 * 8 + 2 * 4
+            48 + 8 + 3 * 3 * 8 + 4 * 8 + 2 * 8 + 3 * 8 + 2 * 4
         );
         assert_eq!(
             core::mem::size_of::<PlatformPose>(),
-            32 + 12 * 8 + 2 * 8 + 2 * 4
+            48 + 12 * 8 + 2 * 8 + 2 * 4
         );
         assert_eq!(
             core::mem::size_of::<ActuatorCommand>(),
-            32 + 12 * 8 + 12 * 8 + 8 + 2 * 4
+            48 + 12 * 8 + 12 * 8 + 8 + 2 * 4
         );
         assert_eq!(
             core::mem::size_of::<ApprovedSetpoint>(),
-            32 + 12 * 8 + 4 * 4
+            48 + 12 * 8 + 4 * 4
         );
         assert_eq!(
             core::mem::size_of::<WatchdogStatus>(),
-            32 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 4 * 4
+            48 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 4 * 4
         );
         assert_eq!(
             core::mem::size_of::<PlcStatus>(),
-            32 + 6 * 8 + 14 * 8 + 4 * 4
+            48 + 6 * 8 + 14 * 8 + 4 * 4
         );
-        assert_eq!(core::mem::size_of::<StageHeartbeat>(), 32 + 6 * 8 + 6 * 4);
+        assert_eq!(core::mem::size_of::<StageHeartbeat>(), 48 + 6 * 8 + 6 * 4);
     }
 
     #[test]

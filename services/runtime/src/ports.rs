@@ -153,6 +153,20 @@ impl<S: Carried> SampleService<S> {
         })
     }
 
+    /// A subscriber that is never woken (no listener): see [`PassiveSubscriber`].
+    pub fn passive_subscriber(&self) -> Result<PassiveSubscriber<S>, PortError> {
+        let subscriber = self
+            .pubsub
+            .subscriber_builder()
+            .buffer_size(S::SERVICE.subscriber_buffer_size)
+            .create()
+            .map_err(|e| PortError::new("cannot create subscriber for service", &self.name, e))?;
+        Ok(PassiveSubscriber {
+            name: self.name.clone(),
+            subscriber,
+        })
+    }
+
     /// A subscriber that can wait for the publisher's wake-up.
     pub fn subscriber(&self) -> Result<SampleSubscriber<S>, PortError> {
         let subscriber = self
@@ -171,6 +185,23 @@ impl<S: Carried> SampleService<S> {
             subscriber,
             listener,
         })
+    }
+}
+
+/// A subscriber without a listener, for monitors and benches that poll on their own
+/// clock: no publisher wakes it, so it costs the publishers nothing but the delivery.
+pub struct PassiveSubscriber<S: Carried> {
+    name: String,
+    subscriber: Subscriber<Ipc, S, ()>,
+}
+
+impl<S: Carried> PassiveSubscriber<S> {
+    /// The next received sample, oldest first; `None` when the buffer is empty.
+    pub fn receive(&self) -> Result<Option<S>, PortError> {
+        self.subscriber
+            .receive()
+            .map(|sample| sample.map(|s| *s))
+            .map_err(|e| PortError::new("cannot receive on", &self.name, e))
     }
 }
 

@@ -1,5 +1,6 @@
 //! The loop of an event-driven stage (mca, ik): woken by its input, it runs its core on
-//! every input sample in order and publishes the result with the input's tick and origin.
+//! every input sample in order and publishes the result with the input's tick and origin,
+//! the input's publish time and the time this stage received it.
 
 use core::time::Duration;
 
@@ -37,7 +38,11 @@ pub fn run_relay<I: Carried, O: Carried>(
             let started_ns = monotonic_ns();
             let header = *sample.header();
             let mut result = step(&sample);
-            *result.header_mut() = SampleHeader::for_sample::<O>(header.tick, header.t_origin_ns);
+            let out_header = result.header_mut();
+            *out_header = SampleHeader::for_sample::<O>(header.tick, header.t_origin_ns);
+            // The hop from the upstream stage to this one travels with the sample.
+            out_header.t_input_publish_ns = header.t_publish_ns;
+            out_header.t_input_receive_ns = started_ns;
             let published_ns = output.publish(result)?;
             stats.record_loop(published_ns.saturating_sub(started_ns));
             if published_ns > header.t_origin_ns + period_ns {
