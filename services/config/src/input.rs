@@ -15,7 +15,13 @@ use crate::{check, ConfigError};
 /// The names of the scripted scenarios, as written in `input.scenario`.
 ///
 /// The input crate implements each of them; its `scenario_names()` returns this list.
-pub const SCENARIO_NAMES: &[&str] = &["double-lane-change", "braking"];
+pub const SCENARIO_NAMES: &[&str] = &[
+    "double-lane-change",
+    "braking",
+    "steady-state-circle",
+    "step-steer",
+    "city",
+];
 
 /// How far the vehicle's centre may be off the centre of the narrowest ISO 3888-1 lane, m:
 /// lane 1 is `1.1·W + 0.25` m wide, which leaves `(0.1·W + 0.25)/2` m either side.
@@ -35,6 +41,8 @@ pub enum InputSourceKind {
     Scripted,
     /// Playback of the CSV file `input.csv_path`.
     Csv,
+    /// A real steering wheel and pedals (`[input.wheel]`), read through Linux evdev.
+    Wheel,
 }
 
 impl InputSourceKind {
@@ -43,6 +51,7 @@ impl InputSourceKind {
         match self {
             InputSourceKind::Scripted => "scripted",
             InputSourceKind::Csv => "csv",
+            InputSourceKind::Wheel => "wheel",
         }
     }
 }
@@ -77,6 +86,11 @@ pub struct InputParams {
     pub preview_time_s: f64,
     /// Smallest look-ahead distance of the pure-pursuit driver (at low speed), m.
     pub min_preview_m: f64,
+    /// Yaw-rate feedback of the scripted driver: the road-wheel angle is
+    /// `atan(L·(κ + gain·(κ − r/v)))` with κ the pure-pursuit curvature and r/v the
+    /// curvature the car drives; 0 = plain pure pursuit. It damps the overshoot of a car
+    /// whose yaw lags the steering (tyres, understeer).
+    pub yaw_rate_gain: f64,
     /// Steering-wheel rate limit of the scripted driver, °/s.
     pub steering_wheel_rate_limit_deg_s: f64,
     /// Steering-wheel angle limit (either direction) of the scripted driver, °.
@@ -95,6 +109,40 @@ pub struct InputParams {
     pub braking_brake_ratio: f64,
     /// `braking`: time standing still before accelerating again, s.
     pub braking_standstill_s: f64,
+    /// `steady-state-circle` (ISO 4138, constant radius): radius of the circle, m.
+    pub circle_radius_m: f64,
+    /// `steady-state-circle`: speed at which the slow speed ramp starts, km/h.
+    pub circle_start_speed_km_h: f64,
+    /// `steady-state-circle`: speed at which the ramp ends (then held), km/h.
+    pub circle_end_speed_km_h: f64,
+    /// `steady-state-circle`: rate of the slow speed ramp, m/s² (quasi-steady: ≤ 0.2).
+    pub circle_speed_rate_m_s2: f64,
+    /// `step-steer` (ISO 7401): speed of the test, km/h.
+    pub step_steer_speed_km_h: f64,
+    /// `step-steer`: time held at the speed (within 1 %) before the step, s.
+    pub step_steer_hold_s: f64,
+    /// `step-steer`: steering-wheel angle of the step, ° (positive: left).
+    pub step_steer_wheel_angle_deg: f64,
+    /// `step-steer`: duration of the linear steering ramp from 0 to the angle, s (ISO 7401:
+    /// 10 % to 90 % within 0.15 s, so at most 0.1875 s).
+    pub step_steer_ramp_s: f64,
+    /// `step-steer`: time the angle and the throttle are held after the ramp, s; then the
+    /// wheel returns to centre, the car brakes to a stop and the scenario is finished.
+    pub step_steer_duration_s: f64,
+    /// `city`: length of each of the four straights of the square loop, m.
+    pub city_block_m: f64,
+    /// `city`: radius of the four left turns joining the straights, m.
+    pub city_corner_radius_m: f64,
+    /// `city`: cruising speed on the straights, km/h.
+    pub city_speed_km_h: f64,
+    /// `city`: speed through the turns, km/h.
+    pub city_corner_speed_km_h: f64,
+    /// `city`: deceleration the driver plans with before turns and stop lines, m/s².
+    pub city_deceleration_m_s2: f64,
+    /// `city`: time standing at each stop line (middle of straights 2 and 4), s.
+    pub city_stop_s: f64,
+    /// `[input.wheel]`: the real steering wheel and pedals (`source = "wheel"`).
+    pub wheel: WheelParams,
 }
 
 impl Default for InputParams {
@@ -108,9 +156,10 @@ impl Default for InputParams {
             lane_change_speed_km_h: 60.0,
             run_up_m: 150.0,
             recovery_m: 75.0,
-            path_offset_at_cones_m: 0.05,
+            path_offset_at_cones_m: 0.1,
             preview_time_s: 0.5,
             min_preview_m: 4.0,
+            yaw_rate_gain: 2.0,
             steering_wheel_rate_limit_deg_s: 720.0,
             max_steering_wheel_angle_deg: 540.0,
             speed_kp_s_per_m: 0.5,
@@ -120,6 +169,22 @@ impl Default for InputParams {
             braking_hold_s: 3.0,
             braking_brake_ratio: 1.0,
             braking_standstill_s: 3.0,
+            circle_radius_m: 40.0,
+            circle_start_speed_km_h: 20.0,
+            circle_end_speed_km_h: 55.0,
+            circle_speed_rate_m_s2: 0.1,
+            step_steer_speed_km_h: 80.0,
+            step_steer_hold_s: 2.0,
+            step_steer_wheel_angle_deg: 30.0,
+            step_steer_ramp_s: 0.1,
+            step_steer_duration_s: 4.0,
+            city_block_m: 120.0,
+            city_corner_radius_m: 12.0,
+            city_speed_km_h: 50.0,
+            city_corner_speed_km_h: 25.0,
+            city_deceleration_m_s2: 1.5,
+            city_stop_s: 3.0,
+            wheel: WheelParams::default(),
         }
     }
 }
@@ -133,6 +198,31 @@ impl InputParams {
     /// The `braking` scenario's speed before braking, m/s.
     pub fn braking_speed_m_s(&self) -> f64 {
         self.braking_speed_km_h / 3.6
+    }
+
+    /// The steady-state circle's start speed, m/s.
+    pub fn circle_start_speed_m_s(&self) -> f64 {
+        self.circle_start_speed_km_h / 3.6
+    }
+
+    /// The steady-state circle's end speed, m/s.
+    pub fn circle_end_speed_m_s(&self) -> f64 {
+        self.circle_end_speed_km_h / 3.6
+    }
+
+    /// The step steer's speed, m/s.
+    pub fn step_steer_speed_m_s(&self) -> f64 {
+        self.step_steer_speed_km_h / 3.6
+    }
+
+    /// The city loop's cruising speed, m/s.
+    pub fn city_speed_m_s(&self) -> f64 {
+        self.city_speed_km_h / 3.6
+    }
+
+    /// The city loop's speed through the turns, m/s.
+    pub fn city_corner_speed_m_s(&self) -> f64 {
+        self.city_corner_speed_km_h / 3.6
     }
 
     /// The steering-wheel rate limit, rad/s.
@@ -206,6 +296,7 @@ impl InputParams {
         )?;
         check::above("input.preview_time_s", self.preview_time_s, 0.0, 5.0)?;
         check::above("input.min_preview_m", self.min_preview_m, 0.0, 50.0)?;
+        check::in_range("input.yaw_rate_gain", self.yaw_rate_gain, 0.0, 10.0)?;
         check::above(
             "input.steering_wheel_rate_limit_deg_s",
             self.steering_wheel_rate_limit_deg_s,
@@ -238,7 +329,314 @@ impl InputParams {
             self.braking_standstill_s,
             0.0,
             600.0,
+        )?;
+        self.validate_new_scenarios()?;
+        self.wheel.validate()
+    }
+
+    fn validate_new_scenarios(&self) -> Result<(), ConfigError> {
+        check::in_range("input.circle_radius_m", self.circle_radius_m, 10.0, 500.0)?;
+        check::above(
+            "input.circle_start_speed_km_h",
+            self.circle_start_speed_km_h,
+            0.0,
+            200.0,
+        )?;
+        check::in_range(
+            "input.circle_end_speed_km_h",
+            self.circle_end_speed_km_h,
+            self.circle_start_speed_km_h,
+            200.0,
+        )?;
+        check::above(
+            "input.circle_speed_rate_m_s2",
+            self.circle_speed_rate_m_s2,
+            0.0,
+            0.2,
+        )?;
+        check::above(
+            "input.step_steer_speed_km_h",
+            self.step_steer_speed_km_h,
+            0.0,
+            200.0,
+        )?;
+        check::in_range(
+            "input.step_steer_hold_s",
+            self.step_steer_hold_s,
+            0.0,
+            600.0,
+        )?;
+        check::in_range(
+            "input.step_steer_wheel_angle_deg",
+            self.step_steer_wheel_angle_deg,
+            -self.max_steering_wheel_angle_deg,
+            self.max_steering_wheel_angle_deg,
+        )?;
+        // ISO 7401: 10 % to 90 % of the angle within 0.15 s; a linear ramp takes 0.8 of its
+        // duration for that, so at most 0.1875 s.
+        check::above(
+            "input.step_steer_ramp_s",
+            self.step_steer_ramp_s,
+            0.0,
+            0.15 / 0.8,
+        )?;
+        check::above(
+            "input.step_steer_duration_s",
+            self.step_steer_duration_s,
+            0.0,
+            600.0,
+        )?;
+        check::in_range("input.city_block_m", self.city_block_m, 40.0, 10_000.0)?;
+        check::in_range(
+            "input.city_corner_radius_m",
+            self.city_corner_radius_m,
+            5.0,
+            0.25 * self.city_block_m,
+        )?;
+        check::above("input.city_speed_km_h", self.city_speed_km_h, 0.0, 130.0)?;
+        check::in_range(
+            "input.city_corner_speed_km_h",
+            self.city_corner_speed_km_h,
+            1.0,
+            self.city_speed_km_h,
+        )?;
+        check::in_range(
+            "input.city_deceleration_m_s2",
+            self.city_deceleration_m_s2,
+            0.3,
+            8.0,
+        )?;
+        check::in_range("input.city_stop_s", self.city_stop_s, 0.0, 600.0)
+    }
+}
+
+/// Linux evdev absolute-axis names that `[input.wheel.*] axis` accepts, with their codes
+/// (linux/input-event-codes.h).
+pub const ABS_AXIS_NAMES: &[(&str, u16)] = &[
+    ("ABS_X", 0x00),
+    ("ABS_Y", 0x01),
+    ("ABS_Z", 0x02),
+    ("ABS_RX", 0x03),
+    ("ABS_RY", 0x04),
+    ("ABS_RZ", 0x05),
+    ("ABS_THROTTLE", 0x06),
+    ("ABS_RUDDER", 0x07),
+    ("ABS_WHEEL", 0x08),
+    ("ABS_GAS", 0x09),
+    ("ABS_BRAKE", 0x0a),
+    ("ABS_HAT0X", 0x10),
+    ("ABS_HAT0Y", 0x11),
+    ("ABS_HAT1X", 0x12),
+    ("ABS_HAT1Y", 0x13),
+];
+
+/// The evdev code of an absolute-axis name of [`ABS_AXIS_NAMES`].
+pub fn abs_axis_code(name: &str) -> Option<u16> {
+    ABS_AXIS_NAMES
+        .iter()
+        .find(|(known, _)| *known == name)
+        .map(|(_, code)| *code)
+}
+
+/// The name of an evdev absolute-axis code, if it is one of [`ABS_AXIS_NAMES`].
+pub fn abs_axis_name(code: u16) -> Option<&'static str> {
+    ABS_AXIS_NAMES
+        .iter()
+        .find(|(_, known)| *known == code)
+        .map(|(name, _)| *name)
+}
+
+/// One axis of the wheel or a pedal: which evdev axis, and its calibration.
+///
+/// The raw value is mapped linearly so that `raw_min` and `raw_max` are the ends of the
+/// travel (a pedal: released at `raw_min`, floored at `raw_max`, swapped by `invert`; the
+/// steering wheel: full left lock at `raw_min`… see `invert`) and `raw_centre` the
+/// steering's straight-ahead; a dead zone around rest (pedals) or the centre (steering) is
+/// cut out and the rest rescaled so the output still reaches its ends.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AxisParams {
+    /// The evdev axis, one of [`ABS_AXIS_NAMES`] (`--show-axes` prints them live); empty =
+    /// not connected (allowed for the clutch only).
+    pub axis: String,
+    /// Raw value at one end of the travel (`input --show-axes`).
+    pub raw_min: f64,
+    /// Raw value at the other end.
+    pub raw_max: f64,
+    /// Steering only: raw value straight ahead (between raw_min and raw_max).
+    pub raw_centre: f64,
+    /// Reverse the direction: a pedal whose raw value falls when pressed, a steering wheel
+    /// whose raw value rises to the right (the output is positive to the left).
+    pub invert: bool,
+    /// Dead zone at rest (pedals) or around the centre (steering), fraction of the travel.
+    pub dead_zone_ratio: f64,
+}
+
+impl Default for AxisParams {
+    /// Not connected, raw 0…255: what a key left out of an `[input.wheel.*]` table takes
+    /// (the tables' own defaults, for a G29, are in [`WheelParams::default`]).
+    fn default() -> Self {
+        Self::pedal("", 255.0, false)
+    }
+}
+
+impl AxisParams {
+    fn pedal(axis: &str, raw_max: f64, invert: bool) -> Self {
+        Self {
+            axis: axis.into(),
+            raw_min: 0.0,
+            raw_max,
+            raw_centre: 0.5 * raw_max,
+            invert,
+            dead_zone_ratio: 0.03,
+        }
+    }
+
+    /// The axis' evdev code; `None` when not connected.
+    pub fn code(&self) -> Option<u16> {
+        abs_axis_code(&self.axis)
+    }
+
+    fn validate(&self, key: &str, optional: bool) -> Result<(), ConfigError> {
+        if !(self.axis.is_empty() && optional) && abs_axis_code(&self.axis).is_none() {
+            let names: Vec<&str> = ABS_AXIS_NAMES.iter().map(|(name, _)| *name).collect();
+            return Err(ConfigError::invalid(
+                format!("{key}.axis"),
+                format!("{:?}", self.axis),
+                format!(
+                    "one of {}{}",
+                    names.join(", "),
+                    if optional { " or \"\" (none)" } else { "" }
+                ),
+            ));
+        }
+        let raw_limit = f64::from(i32::MAX);
+        check::in_range(
+            &format!("{key}.raw_min"),
+            self.raw_min,
+            -raw_limit,
+            raw_limit,
+        )?;
+        check::in_range(
+            &format!("{key}.raw_max"),
+            self.raw_max,
+            -raw_limit,
+            raw_limit,
+        )?;
+        if self.raw_max <= self.raw_min {
+            return Err(ConfigError::invalid(
+                format!("{key}.raw_max"),
+                self.raw_max,
+                format!("more than {key}.raw_min = {}", self.raw_min),
+            ));
+        }
+        check::above(
+            &format!("{key}.raw_centre"),
+            self.raw_centre,
+            self.raw_min,
+            self.raw_max,
+        )?;
+        if self.raw_centre >= self.raw_max {
+            return Err(ConfigError::invalid(
+                format!("{key}.raw_centre"),
+                self.raw_centre,
+                format!("less than {key}.raw_max = {}", self.raw_max),
+            ));
+        }
+        check::in_range(
+            &format!("{key}.dead_zone_ratio"),
+            self.dead_zone_ratio,
+            0.0,
+            0.5,
         )
+    }
+}
+
+/// `[input.wheel]`: a real steering wheel and pedals, read through Linux evdev
+/// (`/dev/input/event*`). docs/wheel.md says how to find and calibrate one.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WheelParams {
+    /// The device: a path (`/dev/input/event5`) or a part of the device's name
+    /// (`"G29"`, case-insensitive); `input --list-devices` lists them.
+    pub device: String,
+    /// Steering-wheel rotation from full left to full right lock, ° (900 for most wheels);
+    /// raw_min … raw_max of the steering axis spans this.
+    pub lock_to_lock_deg: f64,
+    /// Forward gears the shift buttons step through (1 = single ratio: no shifting).
+    pub gears: i32,
+    /// Key code (evdev, `--show-axes` prints it) that shifts up; 0 = none.
+    pub gear_up_key: u16,
+    /// Key code that shifts down; 0 = none.
+    pub gear_down_key: u16,
+    /// Key code of the driver's start button (platform soft start); 0 = none.
+    pub start_key: u16,
+    /// Key code of the park button; 0 = none.
+    pub park_key: u16,
+    /// Key code of the emergency-stop button; 0 = none.
+    pub estop_key: u16,
+    /// Key code of the fault-reset button; 0 = none.
+    pub reset_key: u16,
+    /// The steering wheel (axis, calibration; `raw_centre` used).
+    pub steering: AxisParams,
+    /// The throttle pedal.
+    pub throttle: AxisParams,
+    /// The brake pedal.
+    pub brake: AxisParams,
+    /// The clutch pedal (axis "" = none).
+    pub clutch: AxisParams,
+}
+
+impl Default for WheelParams {
+    fn default() -> Self {
+        // A Logitech G29 as the kernel's hid-logitech driver reports it: steering ABS_X
+        // 0…65535 rising to the right, pedals 0…255 falling when pressed.
+        Self {
+            device: "G29".into(),
+            lock_to_lock_deg: 900.0,
+            gears: 1,
+            gear_up_key: 0,
+            gear_down_key: 0,
+            start_key: 0,
+            park_key: 0,
+            estop_key: 0,
+            reset_key: 0,
+            steering: AxisParams {
+                axis: "ABS_X".into(),
+                raw_min: 0.0,
+                raw_max: 65535.0,
+                raw_centre: 32767.5,
+                invert: true,
+                dead_zone_ratio: 0.0,
+            },
+            throttle: AxisParams::pedal("ABS_Z", 255.0, true),
+            brake: AxisParams::pedal("ABS_RZ", 255.0, true),
+            clutch: AxisParams::pedal("ABS_Y", 255.0, true),
+        }
+    }
+}
+
+impl WheelParams {
+    /// Check every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.device.trim().is_empty() {
+            return Err(ConfigError::invalid(
+                "input.wheel.device",
+                format!("{:?}", self.device),
+                "a device path (/dev/input/eventN) or a part of its name",
+            ));
+        }
+        check::in_range(
+            "input.wheel.lock_to_lock_deg",
+            self.lock_to_lock_deg,
+            90.0,
+            1440.0,
+        )?;
+        check::int_in_range("input.wheel.gears", i64::from(self.gears), 1, 8)?;
+        self.steering.validate("input.wheel.steering", false)?;
+        self.throttle.validate("input.wheel.throttle", false)?;
+        self.brake.validate("input.wheel.brake", false)?;
+        self.clutch.validate("input.wheel.clutch", true)
     }
 }
 
@@ -326,6 +724,72 @@ mod tests {
         }
         let parsed: Wrap = toml::from_str("[input]\nsource = \"csv\"\n").unwrap();
         assert_eq!(parsed.input.source, InputSourceKind::Csv);
-        assert!(toml::from_str::<Wrap>("[input]\nsource = \"wheel\"\n").is_err());
+        let parsed: Wrap = toml::from_str("[input]\nsource = \"wheel\"\n").unwrap();
+        assert_eq!(parsed.input.source, InputSourceKind::Wheel);
+        assert!(toml::from_str::<Wrap>("[input]\nsource = \"joystick\"\n").is_err());
+    }
+
+    #[test]
+    fn wheel_axes_and_calibration_are_checked_by_name() {
+        let with = |edit: fn(&mut WheelParams)| {
+            let mut params = InputParams::default();
+            edit(&mut params.wheel);
+            params.validate().map_err(key_of)
+        };
+        assert_eq!(with(|_| {}), Ok(()));
+        let err = with(|w| w.steering.axis = "ABS_Q".into()).unwrap_err();
+        assert_eq!(err, "input.wheel.steering.axis");
+        // The clutch may be left unconnected, the throttle may not.
+        assert_eq!(with(|w| w.clutch.axis = String::new()), Ok(()));
+        let err = with(|w| w.throttle.axis = String::new()).unwrap_err();
+        assert_eq!(err, "input.wheel.throttle.axis");
+        let err = with(|w| w.brake.raw_max = w.brake.raw_min).unwrap_err();
+        assert_eq!(err, "input.wheel.brake.raw_max");
+        let err = with(|w| w.steering.raw_centre = 70_000.0).unwrap_err();
+        assert_eq!(err, "input.wheel.steering.raw_centre");
+        let err = with(|w| w.throttle.dead_zone_ratio = 0.6).unwrap_err();
+        assert_eq!(err, "input.wheel.throttle.dead_zone_ratio");
+        let err = with(|w| w.lock_to_lock_deg = f64::NAN).unwrap_err();
+        assert_eq!(err, "input.wheel.lock_to_lock_deg");
+        let err = with(|w| w.device = " ".into()).unwrap_err();
+        assert_eq!(err, "input.wheel.device");
+        assert_eq!(abs_axis_code("ABS_RZ"), Some(5));
+        assert_eq!(abs_axis_name(0x10), Some("ABS_HAT0X"));
+    }
+
+    #[test]
+    fn new_scenarios_are_named_and_their_keys_checked() {
+        for name in ["steady-state-circle", "step-steer", "city"] {
+            let params = InputParams {
+                scenario: name.into(),
+                ..InputParams::default()
+            };
+            params.validate().unwrap();
+        }
+        // ISO 7401: a linear ramp is 10 % → 90 % in 0.8 of its time: 0.2 s is too slow.
+        let params = InputParams {
+            step_steer_ramp_s: 0.2,
+            ..InputParams::default()
+        };
+        assert_eq!(
+            key_of(params.validate().unwrap_err()),
+            "input.step_steer_ramp_s"
+        );
+        let params = InputParams {
+            circle_end_speed_km_h: 10.0,
+            ..InputParams::default()
+        };
+        assert_eq!(
+            key_of(params.validate().unwrap_err()),
+            "input.circle_end_speed_km_h"
+        );
+        let params = InputParams {
+            city_corner_radius_m: 40.0,
+            ..InputParams::default()
+        };
+        assert_eq!(
+            key_of(params.validate().unwrap_err()),
+            "input.city_corner_radius_m"
+        );
     }
 }

@@ -1,4 +1,5 @@
-//! `[vehicle]`: the nonlinear single-track vehicle model (MODELS.md §4.4, §4.2).
+//! `[vehicle]`: the vehicle model (MODELS.md §4.4, §4.2): the 14-DOF two-track model
+//! (default, `[vehicle.two_track]` holds its own keys) or the nonlinear single track.
 //!
 //! The default car is a Golf IV class compact: MODELS.md §4.2 gives the mass (1300 kg) and
 //! the axle distances (l_v 1.11 m, l_h 1.23 m); everything else is a documented choice for
@@ -17,6 +18,12 @@ const GRAVITY_M_S2: f64 = 9.81;
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VehicleParams {
+    /// Which vehicle core runs: `"two-track"` (the 14-DOF model of MODELS.md §4.4, the
+    /// default) or `"single-track"` (the nonlinear single track with load-transfer roll and
+    /// pitch). Both share every key of `[vehicle]`; the two-track adds `[vehicle.two_track]`
+    /// and takes its roll and pitch from the springs, so it ignores `roll_stiffness_nm_rad`,
+    /// `roll_damping_nms_rad`, `pitch_stiffness_nm_rad` and `pitch_damping_nms_rad`.
+    pub model: VehicleModelKind,
     /// Total vehicle mass, kg (MODELS.md §4.2 m_v).
     pub mass_kg: f64,
     /// Sprung (body) mass that rolls and pitches, kg; the rest is the unsprung mass of
@@ -59,7 +66,9 @@ pub struct VehicleParams {
     /// Magic Formula stiffness factor B of the front axle on slip angle, 1/rad. Below the
     /// tyre's 10 on purpose: the single track has neither lateral load transfer nor tyre
     /// load sensitivity, where a real front-drive car's understeer comes from, so a softer
-    /// front axle lumps it in (understeer gradient ≈ 1.3e-3 rad/(m/s²)).
+    /// front axle lumps it in (understeer gradient ≈ 1.3e-3 rad/(m/s²)). The two-track
+    /// model uses the same B: its linear understeer gradient at the static loads is then
+    /// 1.38e-3 rad/(m/s²), to which its load transfer adds at large lateral acceleration.
     pub tyre_lateral_b_front: f64,
     /// Magic Formula stiffness factor B of the rear axle on slip angle, 1/rad.
     pub tyre_lateral_b_rear: f64,
@@ -115,11 +124,183 @@ pub struct VehicleParams {
     /// Position of the driver's head relative to the CG in the body frame (x fwd, y left,
     /// z up), m: behind the CG, left seat, 0.6 m above the CG.
     pub head_position_m: [f64; 3],
+    /// `[vehicle.two_track]`: the keys only the two-track model uses.
+    pub two_track: TwoTrackParams,
+}
+
+/// `[vehicle] model`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VehicleModelKind {
+    /// The 14-DOF two-track model (MODELS.md §4.4).
+    #[default]
+    TwoTrack,
+    /// The nonlinear single-track model.
+    SingleTrack,
+}
+
+/// `[vehicle.two_track]`: suspension, track widths and tyre details of the 14-DOF model.
+///
+/// The dissertation's 14-DOF model (eq. 3.71–3.78) prints no parameters; the springs come
+/// from MODELS.md §4.2 (Table 3.12) where they fit a Golf IV class car, the rest are
+/// documented choices (docs/vehicle-model.md). Rates are wheel rates (force at the wheel
+/// per wheel travel), per wheel.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TwoTrackParams {
+    /// Front track width, m (Golf IV: 1513 mm).
+    pub front_track_m: f64,
+    /// Rear track width, m (Golf IV: 1494 mm).
+    pub rear_track_m: f64,
+    /// Unsprung mass of one front wheel (wheel, tyre, brake, upright, half the links), kg.
+    /// With the two-track model, `vehicle.sprung_mass_kg` + 2·front + 2·rear must equal
+    /// `vehicle.mass_kg` (±1 kg).
+    pub unsprung_mass_front_kg: f64,
+    /// Unsprung mass of one rear wheel, kg.
+    pub unsprung_mass_rear_kg: f64,
+    /// Suspension spring wheel rate of one front wheel, N/m (MODELS.md §4.2 k_A = 17 000).
+    pub spring_rate_front_n_m: f64,
+    /// Suspension spring wheel rate of one rear wheel, N/m (MODELS.md §4.2 k_A = 17 000).
+    pub spring_rate_rear_n_m: f64,
+    /// Damper wheel rate of one front wheel, N·s/m. Table 3.12's c_A = 5401 N·s/m would damp
+    /// the body at ζ ≈ 1.1 (no production car); 1500 gives ζ ≈ 0.3, a usual comfort tune.
+    pub damper_rate_front_ns_m: f64,
+    /// Damper wheel rate of one rear wheel, N·s/m (ζ ≈ 0.33 on the lighter rear corner).
+    pub damper_rate_rear_ns_m: f64,
+    /// Front anti-roll bar, N/m: the force on each wheel per metre of difference between
+    /// the left and right suspension travel. The axle's roll stiffness is
+    /// `(k_spring/2 + k_bar)·track²`: 19.5 kN·m/rad of springs plus 22.9 of bar at the front.
+    pub anti_roll_bar_front_n_m: f64,
+    /// Rear anti-roll bar, N/m (19.0 + 6.7 kN·m/rad at the rear: the front carries ~63 % of
+    /// the roll stiffness, as front-drive compacts do, which adds understeer at large a_y).
+    pub anti_roll_bar_rear_n_m: f64,
+    /// Vertical stiffness of one tyre, N/m (MODELS.md §4.1 k_R = 190 000, a 195/65 R15 at
+    /// its rated pressure; Table 3.12's 85 000 is half of what such a tyre has).
+    pub tyre_vertical_stiffness_n_m: f64,
+    /// Load sensitivity of the tyre's friction: the peak factor is
+    /// `D·(1 − sensitivity·(Fz/Fz0 − 1))`, so the cornering stiffness `B·C·D(Fz)·Fz` grows less
+    /// than linearly with the load and lateral load transfer costs axle grip. 0 = none.
+    pub tyre_load_sensitivity: f64,
+    /// Nominal load Fz0 of the load sensitivity, N (≈ the static wheel load of the car).
+    pub tyre_nominal_load_n: f64,
+}
+
+impl Default for TwoTrackParams {
+    fn default() -> Self {
+        Self {
+            front_track_m: 1.513,
+            rear_track_m: 1.494,
+            unsprung_mass_front_kg: 37.5,
+            unsprung_mass_rear_kg: 32.5,
+            spring_rate_front_n_m: 17000.0,
+            spring_rate_rear_n_m: 17000.0,
+            damper_rate_front_ns_m: 1500.0,
+            damper_rate_rear_ns_m: 1500.0,
+            anti_roll_bar_front_n_m: 10000.0,
+            anti_roll_bar_rear_n_m: 3000.0,
+            tyre_vertical_stiffness_n_m: 190000.0,
+            tyre_load_sensitivity: 0.1,
+            tyre_nominal_load_n: 3200.0,
+        }
+    }
+}
+
+impl TwoTrackParams {
+    /// Check every value; with `mass_balance` = Some((`mass_kg`, `sprung_mass_kg`)) of
+    /// `[vehicle]` (when the two-track model runs) also that the masses add up.
+    pub fn validate(&self, mass_balance: Option<(f64, f64)>) -> Result<(), ConfigError> {
+        let key = |name: &str| format!("vehicle.two_track.{name}");
+        check::in_range(&key("front_track_m"), self.front_track_m, 0.5, 3.0)?;
+        check::in_range(&key("rear_track_m"), self.rear_track_m, 0.5, 3.0)?;
+        check::above(
+            &key("unsprung_mass_front_kg"),
+            self.unsprung_mass_front_kg,
+            1.0,
+            500.0,
+        )?;
+        check::above(
+            &key("unsprung_mass_rear_kg"),
+            self.unsprung_mass_rear_kg,
+            1.0,
+            500.0,
+        )?;
+        let wheels_kg = 2.0 * (self.unsprung_mass_front_kg + self.unsprung_mass_rear_kg);
+        if let Some((mass_kg, sprung_mass_kg)) = mass_balance {
+            let unsprung_kg = mass_kg - sprung_mass_kg;
+            if (wheels_kg - unsprung_kg).abs() > 1.0 {
+                return Err(ConfigError::invalid(
+                    key("unsprung_mass_front_kg"),
+                    self.unsprung_mass_front_kg,
+                    format!(
+                    "2·(front + rear unsprung mass) = {wheels_kg} kg to equal vehicle.mass_kg − \
+                     vehicle.sprung_mass_kg = {unsprung_kg} kg within 1 kg"
+                ),
+                ));
+            }
+        }
+        check::in_range(
+            &key("spring_rate_front_n_m"),
+            self.spring_rate_front_n_m,
+            1000.0,
+            1.0e6,
+        )?;
+        check::in_range(
+            &key("spring_rate_rear_n_m"),
+            self.spring_rate_rear_n_m,
+            1000.0,
+            1.0e6,
+        )?;
+        check::in_range(
+            &key("damper_rate_front_ns_m"),
+            self.damper_rate_front_ns_m,
+            0.0,
+            1.0e5,
+        )?;
+        check::in_range(
+            &key("damper_rate_rear_ns_m"),
+            self.damper_rate_rear_ns_m,
+            0.0,
+            1.0e5,
+        )?;
+        check::in_range(
+            &key("anti_roll_bar_front_n_m"),
+            self.anti_roll_bar_front_n_m,
+            0.0,
+            1.0e6,
+        )?;
+        check::in_range(
+            &key("anti_roll_bar_rear_n_m"),
+            self.anti_roll_bar_rear_n_m,
+            0.0,
+            1.0e6,
+        )?;
+        check::in_range(
+            &key("tyre_vertical_stiffness_n_m"),
+            self.tyre_vertical_stiffness_n_m,
+            1.0e4,
+            1.0e7,
+        )?;
+        // Below 1 the peak factor stays positive up to twice the nominal load.
+        check::in_range(
+            &key("tyre_load_sensitivity"),
+            self.tyre_load_sensitivity,
+            0.0,
+            0.5,
+        )?;
+        check::in_range(
+            &key("tyre_nominal_load_n"),
+            self.tyre_nominal_load_n,
+            100.0,
+            1.0e5,
+        )?;
+        Ok(())
+    }
 }
 
 impl Default for VehicleParams {
     fn default() -> Self {
         Self {
+            model: VehicleModelKind::TwoTrack,
             mass_kg: 1300.0,
             sprung_mass_kg: 1160.0,
             yaw_inertia_kg_m2: 1850.0,
@@ -160,6 +341,7 @@ impl Default for VehicleParams {
             integration_substeps: 2,
             initial_speed_m_s: 0.0,
             head_position_m: [-0.2, 0.37, 0.6],
+            two_track: TwoTrackParams::default(),
         }
     }
 }
@@ -383,6 +565,11 @@ impl VehicleParams {
                 3.0,
             )?;
         }
+        // The unused model's masses need not add up (a single-track car may set mass_kg
+        // alone).
+        let mass_balance = (self.model == VehicleModelKind::TwoTrack)
+            .then_some((self.mass_kg, self.sprung_mass_kg));
+        self.two_track.validate(mass_balance)?;
         Ok(())
     }
 }
@@ -416,16 +603,26 @@ mod tests {
     fn section_file_sets_every_key() {
         // Every field of the struct must appear in the section file: an empty table
         // parses to the defaults as well, so equality alone would not show a missing key.
-        // `VehicleParams` has 40 fields.
+        // `VehicleParams` has 42 fields, `TwoTrackParams` 13.
         let table: toml::Table = toml::from_str(&section_toml()).expect("valid TOML");
         let vehicle = table["vehicle"].as_table().expect("[vehicle] table");
-        assert_eq!(vehicle.len(), 40, "{vehicle:?}");
+        assert_eq!(vehicle.len(), 42, "{vehicle:?}");
+        let two_track = vehicle["two_track"]
+            .as_table()
+            .expect("[vehicle.two_track] table");
+        assert_eq!(two_track.len(), 13, "{two_track:?}");
     }
 
     #[test]
     fn out_of_range_values_name_the_key() {
         type Spoil = fn(&mut VehicleParams);
-        let cases: [(&str, Spoil); 6] = [
+        let cases: [(&str, Spoil); 8] = [
+            ("vehicle.two_track.unsprung_mass_rear_kg", |p| {
+                p.two_track.unsprung_mass_rear_kg = 0.0
+            }),
+            ("vehicle.two_track.unsprung_mass_front_kg", |p| {
+                p.mass_kg = 1400.0
+            }),
             ("vehicle.mass_kg", |p| p.mass_kg = f64::NAN),
             ("vehicle.sprung_mass_kg", |p| p.sprung_mass_kg = 2000.0),
             ("vehicle.roll_centre_height_m", |p| {
@@ -451,5 +648,18 @@ mod tests {
     fn unknown_key_is_rejected() {
         let err = toml::from_str::<VehicleSection>("[vehicle]\nmass_kgs = 1.0\n").unwrap_err();
         assert!(err.to_string().contains("mass_kgs"), "{err}");
+        let err =
+            toml::from_str::<VehicleSection>("[vehicle]\nmodel = \"unicycle\"\n").unwrap_err();
+        assert!(err.to_string().contains("unicycle"), "{err}");
+        let parsed: VehicleSection =
+            toml::from_str("[vehicle]\nmodel = \"single-track\"\n").expect("valid");
+        assert_eq!(parsed.vehicle.model, VehicleModelKind::SingleTrack);
+        // The single track does not care whether the two-track masses add up.
+        let single = VehicleParams {
+            model: VehicleModelKind::SingleTrack,
+            mass_kg: 1564.0,
+            ..VehicleParams::default()
+        };
+        single.validate().expect("valid single-track parameters");
     }
 }

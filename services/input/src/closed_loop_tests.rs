@@ -24,6 +24,7 @@ struct KinematicCar {
     y_m: f64,
     yaw_rad: f64,
     speed_m_s: f64,
+    yaw_rate_rad_s: f64,
     tick: u64,
 }
 
@@ -34,13 +35,15 @@ impl KinematicCar {
             3.0 * input.throttle_ratio - 9.0 * input.brake_ratio - 0.03 * self.speed_m_s;
         self.x_m += self.speed_m_s * self.yaw_rad.cos() * TICK_S;
         self.y_m += self.speed_m_s * self.yaw_rad.sin() * TICK_S;
-        self.yaw_rad += self.speed_m_s * road_wheel_rad.tan() / WHEELBASE_M * TICK_S;
+        self.yaw_rate_rad_s = self.speed_m_s * road_wheel_rad.tan() / WHEELBASE_M;
+        self.yaw_rad += self.yaw_rate_rad_s * TICK_S;
         self.speed_m_s = (self.speed_m_s + acceleration_m_s2 * TICK_S).max(0.0);
         self.tick += 1;
     }
 
     fn motion(&self) -> VehicleMotion {
         let mut motion = VehicleMotion {
+            angular_velocity_rad_s: [0.0, 0.0, self.yaw_rate_rad_s],
             position_world_m: [self.x_m, self.y_m],
             yaw_rad: self.yaw_rad,
             speed_m_s: self.speed_m_s,
@@ -390,7 +393,10 @@ fn without_a_vehicle_the_driver_releases_the_pedals() {
         (input.header.tick, input.header.t_origin_ns),
         (40, 40_000_000)
     );
-    assert_eq!(input.header.layout_version, 1);
+    assert_eq!(
+        input.header.layout_version,
+        <DriverInput as shared_types::Sample>::LAYOUT_VERSION
+    );
     assert_eq!(input.t_input_s, 0.04);
 }
 
@@ -462,7 +468,16 @@ fn csv_source_plays_back_through_the_core() {
 
 #[test]
 fn scenario_names_are_the_implemented_scenarios() {
-    assert_eq!(crate::scenario_names(), ["double-lane-change", "braking"]);
+    assert_eq!(
+        crate::scenario_names(),
+        [
+            "double-lane-change",
+            "braking",
+            "steady-state-circle",
+            "step-steer",
+            "city"
+        ]
+    );
     for name in crate::scenario_names() {
         let kind = crate::ScenarioKind::from_name(name).expect("implemented");
         assert_eq!(kind.name(), *name);

@@ -25,6 +25,8 @@
 //! `path_offset_at_cones_m` from the lane centre: that lowers the peak lateral acceleration
 //! the way a driver uses the width of the lanes.
 
+use crate::track::Track;
+
 /// Section lengths of ISO 3888-1, m.
 pub const SECTION_LENGTHS_M: [f64; 6] = [15.0, 30.0, 25.0, 25.0, 15.0, 15.0];
 
@@ -223,6 +225,9 @@ pub enum ReferencePath {
         /// Distance from one course start to the next: course plus recovery straight, m.
         period_m: f64,
     },
+    /// A closed track of straights and arcs (the steady-state circle, the city loop),
+    /// followed through [`Track::aim_point`]; it is not a function y(x).
+    Track(Track),
 }
 
 impl ReferencePath {
@@ -240,17 +245,20 @@ impl ReferencePath {
     /// run-up or for a straight path.
     pub fn course_distance_m(&self, x_m: f64) -> Option<f64> {
         match self {
-            ReferencePath::Straight { .. } => None,
+            ReferencePath::Straight { .. } | ReferencePath::Track(_) => None,
             ReferencePath::RepeatedCourse {
                 run_up_m, period_m, ..
             } => (x_m >= *run_up_m).then(|| (x_m - run_up_m).rem_euclid(*period_m)),
         }
     }
 
-    /// The path's lateral position at world x (m), m.
+    /// The path's lateral position at world x (m), m. A [`ReferencePath::Track`] is not a
+    /// function of x: for it, the y of the track's start (the driver aims through
+    /// [`Track::aim_point`] instead).
     pub fn lateral_m(&self, x_m: f64) -> f64 {
         match self {
             ReferencePath::Straight { lateral_m } => *lateral_m,
+            ReferencePath::Track(track) => track.pose_at(0.0).0[1],
             ReferencePath::RepeatedCourse { course, .. } => match self.course_distance_m(x_m) {
                 Some(s_m) => course.lateral_m(s_m),
                 None => course.lateral_m(-1.0),

@@ -5,22 +5,31 @@
 //! scripted driver can close the loop. The source is either
 //!
 //! - a scripted manoeuvre ([`ScriptedDriver`]): `double-lane-change` (ISO 3888-1, MODELS.md
-//!   §4.4, repeated along x) or `braking` (to 100 km/h, hold, brake to a stop, stand, repeat),
+//!   §4.4, repeated along x), `braking` (to 100 km/h, hold, brake to a stop, stand, repeat),
+//!   `steady-state-circle` (ISO 4138, R = 40 m, slowly rising speed), `step-steer`
+//!   (ISO 7401) or `city` (a square loop with turns and stop lines, [`track`]),
 //!   driven by a pure-pursuit path follower ([`steering`]) and a PI speed controller
 //!   ([`speed`]); or
-//! - the playback of a recorded CSV file ([`CsvPlayback`]), parsed in the constructor.
+//! - the playback of a recorded CSV file ([`CsvPlayback`]), parsed in the constructor; or
+//! - a real steering wheel and pedals ([`WheelInput`]: calibration, dead zones, buttons),
+//!   whose events the shell reads from evdev ([`device`]) and feeds in.
 //!
 //! `step` does no I/O, reads no clock, allocates nothing and cannot fail.
 
 pub mod course;
+pub mod device;
 mod error;
 pub mod playback;
 pub mod scripted;
 pub mod speed;
 pub mod steering;
+pub mod track;
+pub mod wheel;
 
 #[cfg(test)]
 mod closed_loop_tests;
+#[cfg(test)]
+mod vehicle_loop_tests;
 
 use efds_config::input::InputSourceKind;
 use efds_config::InputParams;
@@ -28,7 +37,11 @@ use shared_types::{buttons, DriverInput, InputSource, SampleHeader, VehicleMotio
 
 pub use error::InputError;
 pub use playback::{CsvPlayback, CsvRow};
-pub use scripted::{BrakingPhase, DriverControls, ScenarioKind, ScriptedDriver};
+pub use scripted::{
+    BrakingPhase, CirclePhase, CityPhase, DriverControls, ScenarioKind, ScriptedDriver,
+    StepSteerPhase,
+};
+pub use wheel::{WheelControls, WheelInput};
 
 /// The names of the scripted scenarios, as `input.scenario` accepts them.
 pub fn scenario_names() -> &'static [&'static str] {
@@ -45,6 +58,8 @@ pub enum DriverSource {
     Scripted(ScriptedDriver),
     /// Playback of a recording.
     Csv(CsvPlayback),
+    /// A real wheel and pedals; the shell feeds its events through [`InputCore::wheel_mut`].
+    Wheel(WheelInput),
 }
 
 /// The input core: a driver source plus the buttons the shell asked for.
@@ -79,6 +94,7 @@ impl InputCore {
                 let text = csv_text.ok_or(InputError::MissingCsvText)?;
                 DriverSource::Csv(CsvPlayback::from_csv_str(text)?)
             }
+            InputSourceKind::Wheel => DriverSource::Wheel(WheelInput::new(&params.wheel)?),
         };
         Ok(Self {
             source,
@@ -90,6 +106,14 @@ impl InputCore {
     /// The driver source.
     pub fn source(&self) -> &DriverSource {
         &self.source
+    }
+
+    /// The wheel mapping, to feed device events into (`None` unless the source is a wheel).
+    pub fn wheel_mut(&mut self) -> Option<&mut WheelInput> {
+        match &mut self.source {
+            DriverSource::Wheel(wheel) => Some(wheel),
+            DriverSource::Scripted(_) | DriverSource::Csv(_) => None,
+        }
     }
 
     /// Ask for a platform start: [`buttons::START`] is set in the next output (once).
@@ -161,6 +185,16 @@ impl InputCore {
                 input.buttons |= row.buttons;
                 input.source = InputSource::CsvPlayback.code();
                 input.finished = u32::from(finished);
+            }
+            DriverSource::Wheel(wheel) => {
+                let controls = wheel.controls();
+                input.steering_wheel_angle_rad = controls.steering_wheel_angle_rad;
+                input.throttle_ratio = controls.throttle_ratio;
+                input.brake_ratio = controls.brake_ratio;
+                input.clutch_ratio = controls.clutch_ratio;
+                input.gear = controls.gear;
+                input.buttons |= controls.buttons;
+                input.source = InputSource::Device.code();
             }
         }
         input

@@ -29,6 +29,8 @@ pub struct VehiclePose {
     pub yaw_rad: f64,
     /// Speed along the heading, m/s.
     pub speed_m_s: f64,
+    /// Yaw rate, rad/s, positive left; `None`: not known (no yaw-rate feedback).
+    pub yaw_rate_rad_s: Option<f64>,
 }
 
 /// The pure-pursuit law.
@@ -40,6 +42,8 @@ pub struct PurePursuit {
     pub preview_time_s: f64,
     /// Smallest look-ahead distance, m (> 0).
     pub min_preview_m: f64,
+    /// Gain of the yaw-rate feedback on the commanded curvature (0 = plain pure pursuit).
+    pub yaw_rate_gain: f64,
 }
 
 impl PurePursuit {
@@ -55,13 +59,27 @@ impl PurePursuit {
         let (dx_m, dy_m) = (aim_x_m - pose.x_m, aim_y_m - pose.y_m);
         let distance_m = dx_m.hypot(dy_m).max(1e-3);
         let alpha_rad = wrap_angle_rad(dy_m.atan2(dx_m) - pose.yaw_rad);
-        (2.0 * self.wheelbase_m * alpha_rad.sin() / distance_m).atan()
+        let curvature_1_m = 2.0 * alpha_rad.sin() / distance_m;
+        // The curvature the car drives now, r/v; pushing against the difference gives the
+        // loop the phase lead a car with tyre lag and understeer needs (at low speed r/v is
+        // meaningless and the feedback is off).
+        let feedback_1_m = match pose.yaw_rate_rad_s {
+            Some(yaw_rate_rad_s) if pose.speed_m_s.abs() > 1.0 && yaw_rate_rad_s.is_finite() => {
+                self.yaw_rate_gain * (curvature_1_m - yaw_rate_rad_s / pose.speed_m_s)
+            }
+            _ => 0.0,
+        };
+        (self.wheelbase_m * (curvature_1_m + feedback_1_m)).atan()
     }
 }
 
 /// The point of `path` ahead of the vehicle (larger world x) at `look_ahead_m` from it; the
 /// point of the path beside the vehicle when the vehicle is farther than that from the path.
 fn aim_point(path: &ReferencePath, pose: &VehiclePose, look_ahead_m: f64) -> (f64, f64) {
+    if let ReferencePath::Track(track) = path {
+        let [x_m, y_m] = track.aim_point([pose.x_m, pose.y_m], look_ahead_m);
+        return (x_m, y_m);
+    }
     let distance_squared = |x_m: f64| {
         let dy_m = path.lateral_m(x_m) - pose.y_m;
         (x_m - pose.x_m).powi(2) + dy_m * dy_m
@@ -110,6 +128,15 @@ impl SteeringWheel {
         }
     }
 
+    /// Put the wheel at `angle_rad` (clamped to the angle limit), as an open-loop
+    /// manoeuvre does; a non-finite angle leaves it where it is.
+    pub fn set_angle_rad(&mut self, angle_rad: f64) -> f64 {
+        if angle_rad.is_finite() {
+            self.angle_rad = angle_rad.clamp(-self.max_angle_rad, self.max_angle_rad);
+        }
+        self.angle_rad
+    }
+
     /// The current steering-wheel angle, rad, positive left.
     pub fn angle_rad(&self) -> f64 {
         self.angle_rad
@@ -143,6 +170,7 @@ mod tests {
             wheelbase_m: 2.5,
             preview_time_s: 0.5,
             min_preview_m: 4.0,
+            yaw_rate_gain: 1.0,
         };
         assert_eq!(pursuit.look_ahead_m(20.0), 10.0);
         assert_eq!(pursuit.look_ahead_m(2.0), 4.0);
@@ -153,6 +181,7 @@ mod tests {
             y_m: -1.0,
             yaw_rad: 0.0,
             speed_m_s: 20.0,
+            yaw_rate_rad_s: None,
         };
         let steer_rad = pursuit.road_wheel_angle_rad(&straight(), &pose);
         assert!((steer_rad - 0.05_f64.atan()).abs() < 1e-9, "{steer_rad}");
@@ -173,6 +202,7 @@ mod tests {
             wheelbase_m: 2.5,
             preview_time_s: 0.5,
             min_preview_m: 4.0,
+            yaw_rate_gain: 1.0,
         };
         // 10 m to the right of the path, aligned, at 5 m/s (l_d 4 m): the aim point is
         // straight to the left, α = π/2, δ = atan(2·2.5/10) = atan(0.5).
@@ -181,6 +211,7 @@ mod tests {
             y_m: -10.0,
             yaw_rad: 0.0,
             speed_m_s: 5.0,
+            yaw_rate_rad_s: None,
         };
         let steer_rad = pursuit.road_wheel_angle_rad(&straight(), &pose);
         assert!((steer_rad - 0.5_f64.atan()).abs() < 1e-12, "{steer_rad}");

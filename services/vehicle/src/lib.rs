@@ -1,8 +1,16 @@
-//! # The vehicle core: a nonlinear single-track model with load-transfer roll and pitch
+//! # The vehicle core
 //!
 //! The vehicle stage turns the held driver input into the motion felt at the driver's
-//! head, once per tick (1 ms). This version is a nonlinear single-track (bicycle) model;
-//! a later version adds the 14-DOF two-track of MODELS.md §4.4.
+//! head, once per tick (1 ms). [`VehicleModel`] runs one of two cores, chosen by
+//! `[vehicle] model`:
+//!
+//! - `"two-track"` (default): the 14-DOF two-track model of MODELS.md §4.4, module
+//!   [`two_track`] (body 6 DOF, 4 wheel spins, 4 wheel verticals on the road of
+//!   [`VehicleModel::set_road`]); its documentation and docs/vehicle-model.md describe it.
+//! - `"single-track"`: the nonlinear single-track model with load-transfer roll and pitch,
+//!   [`SingleTrackModel`], described below. The road does not reach it (flat road).
+//!
+//! # The single-track core
 //!
 //! ## States
 //! World position (x, y) of the CG and heading ψ; forward and lateral speed (u, v) and yaw
@@ -76,13 +84,108 @@
 //! defaults) are checked against the sub-step in [`VehicleModel::new`].
 
 mod kinematics;
+pub mod two_track;
 mod tyre;
+mod wheel;
 
-use efds_config::{ConfigError, VehicleParams};
+use std::sync::Arc;
+
+use efds_config::{ConfigError, VehicleModelKind, VehicleParams};
+use efds_ride::surface::RoadSurface;
 use shared_types::{DriverInput, VehicleMotion};
 
 use kinematics::BodyAngles;
+use two_track::TwoTrackModel;
 use tyre::MagicFormula;
+use wheel::{SpinStep, WheelInput as AxleInput, WheelStep as AxleStep};
+
+/// The vehicle model of the pipeline: the core `[vehicle] model` selects, behind one API.
+#[derive(Debug, Clone)]
+pub struct VehicleModel {
+    core: Core,
+}
+
+#[derive(Debug, Clone)]
+enum Core {
+    // Boxed: both are large (about 1 and 2 kB) and of different sizes.
+    SingleTrack(Box<SingleTrackModel>),
+    TwoTrack(Box<TwoTrackModel>),
+}
+
+impl VehicleModel {
+    /// A model at rest (or rolling at `initial_speed_m_s`) for ticks of `tick_period_s`
+    /// (1 ms in the pipeline), on a flat road. Validates the parameters and that the
+    /// integration sub-step is stable.
+    pub fn new(params: &VehicleParams, tick_period_s: f64) -> Result<Self, VehicleError> {
+        let core = match params.model {
+            VehicleModelKind::SingleTrack => {
+                Core::SingleTrack(Box::new(SingleTrackModel::new(params, tick_period_s)?))
+            }
+            VehicleModelKind::TwoTrack => {
+                Core::TwoTrack(Box::new(TwoTrackModel::new(params, tick_period_s)?))
+            }
+        };
+        Ok(Self { core })
+    }
+
+    /// The pipeline's vehicle: the model of `[vehicle]` at the config's tick period, on the
+    /// road of `[road]` (an ISO 8608 class, a tabulated profile, an obstacle, or flat).
+    /// What the vehicle process, the replay and the latency bench all build.
+    pub fn from_config(config: &efds_config::Config) -> Result<Self, VehicleError> {
+        let mut model = Self::new(&config.vehicle, config.tick_period_s())?;
+        model.set_road(efds_ride::road_from_config(&config.road)?);
+        Ok(model)
+    }
+
+    /// The road under the wheels (the default is flat). The two-track model samples it at
+    /// each wheel's own travelled distance and track; the single track ignores it.
+    pub fn set_road(&mut self, road: Box<dyn RoadSurface>) {
+        if let Core::TwoTrack(model) = &mut self.core {
+            model.set_road(Arc::from(road));
+        }
+    }
+
+    /// Advance one tick with the held driver input; returns the motion at the end of the tick.
+    pub fn step(&mut self, input: &DriverInput) -> VehicleMotion {
+        match &mut self.core {
+            Core::SingleTrack(model) => model.step(input),
+            Core::TwoTrack(model) => model.step(input),
+        }
+    }
+
+    /// Back to the initial state (time, position, speed, input filter and counters).
+    pub fn reset(&mut self) {
+        match &mut self.core {
+            Core::SingleTrack(model) => model.reset(),
+            Core::TwoTrack(model) => model.reset(),
+        }
+    }
+
+    /// Forward speed over ground along the vehicle's x axis, m/s.
+    pub fn speed_m_s(&self) -> f64 {
+        match &self.core {
+            Core::SingleTrack(model) => model.speed_m_s(),
+            Core::TwoTrack(model) => model.speed_m_s(),
+        }
+    }
+
+    /// Ticks whose input had a non-finite field (replaced by the last good value) or a
+    /// pedal outside 0…1 (clamped).
+    pub fn input_fault_count(&self) -> u64 {
+        match &self.core {
+            Core::SingleTrack(model) => model.input_fault_count(),
+            Core::TwoTrack(model) => model.input_fault_count(),
+        }
+    }
+
+    /// Which core runs.
+    pub fn kind(&self) -> VehicleModelKind {
+        match &self.core {
+            Core::SingleTrack(_) => VehicleModelKind::SingleTrack,
+            Core::TwoTrack(_) => VehicleModelKind::TwoTrack,
+        }
+    }
+}
 
 /// Gravity, m/s² (MODELS.md §0).
 pub const GRAVITY_M_S2: f64 = 9.81;
@@ -110,6 +213,9 @@ pub enum VehicleError {
         /// The period given, s.
         tick_period_s: f64,
     },
+    /// The road of `[road]` could not be built (the message names the key or the file).
+    #[error("cannot build the road: {0}")]
+    Road(#[from] efds_ride::road::RoadError),
     /// The integration sub-step is too long for the stiffest explicit tyre mode.
     #[error("integration sub-step {substep_s} s is longer than {max_substep_s} s, the stable limit of the tyre slip modes at the slip speed floor: raise vehicle.integration_substeps or vehicle.slip_speed_floor_m_s")]
     SubstepTooLong {
@@ -302,33 +408,9 @@ struct State {
     held: HeldInput,
 }
 
-/// What one axle's wheel step needs.
-#[derive(Debug, Clone, Copy)]
-struct AxleInput {
-    /// Spin ω, rad/s, ≥ 0.
-    spin_rad_s: f64,
-    /// Speed of the wheel centre along the wheel, m/s.
-    wheel_forward_m_s: f64,
-    slip_angle_rad: f64,
-    normal_load_n: f64,
-    /// Magic Formula B on slip angle of this axle, 1/rad.
-    lateral_b: f64,
-    spin_inertia_kg_m2: f64,
-    drive_nm: f64,
-    brake_nm: f64,
-}
-
-/// Result of one axle's wheel step.
-#[derive(Debug, Clone, Copy)]
-struct AxleStep {
-    spin_rad_s: f64,
-    longitudinal_n: f64,
-    lateral_n: f64,
-}
-
-/// The vehicle model: a pure core, stepped once per tick with the held driver input.
+/// The single-track core: a pure core, stepped once per tick with the held driver input.
 #[derive(Debug, Clone)]
-pub struct VehicleModel {
+pub struct SingleTrackModel {
     constants: Constants,
     initial: State,
     state: State,
@@ -336,7 +418,7 @@ pub struct VehicleModel {
     input_faults: u64,
 }
 
-impl VehicleModel {
+impl SingleTrackModel {
     /// A model at rest (or rolling at `initial_speed_m_s`) for ticks of `tick_period_s`
     /// (1 ms in the pipeline). Validates the parameters and that the integration sub-step
     /// is stable.
@@ -403,37 +485,9 @@ impl VehicleModel {
         self.input_faults
     }
 
-    /// Check the input; a non-finite field keeps its last good value, a pedal is clamped
-    /// to 0…1. Either counts as an input fault.
+    /// Check the input (see [`accept_input`]).
     fn accept(&mut self, input: &DriverInput) -> HeldInput {
-        let mut fault = false;
-        let mut take = |value: f64, last: f64, min: f64, max: f64| -> f64 {
-            if !value.is_finite() {
-                fault = true;
-                last
-            } else if value < min || value > max {
-                fault = true;
-                value.clamp(min, max)
-            } else {
-                value
-            }
-        };
-        let last = self.state.held;
-        let held = HeldInput {
-            steering_wheel_angle_rad: take(
-                input.steering_wheel_angle_rad,
-                last.steering_wheel_angle_rad,
-                f64::MIN,
-                f64::MAX,
-            ),
-            throttle_ratio: take(input.throttle_ratio, last.throttle_ratio, 0.0, 1.0),
-            brake_ratio: take(input.brake_ratio, last.brake_ratio, 0.0, 1.0),
-            clutch_ratio: take(input.clutch_ratio, last.clutch_ratio, 0.0, 1.0),
-            drive_engaged: input.gear >= 1,
-        };
-        if fault {
-            self.input_faults = self.input_faults.saturating_add(1);
-        }
+        let held = accept_input(input, &self.state.held, &mut self.input_faults);
         self.state.held = held;
         held
     }
@@ -443,46 +497,13 @@ impl VehicleModel {
     /// Linearly implicit in the spin (the tyre force is linearised in ω), then the brake as
     /// dry friction: if it can stop the wheel within the step, the wheel is held at zero.
     fn axle_step(&self, axle: &AxleInput) -> AxleStep {
-        let AxleInput {
-            spin_rad_s,
-            wheel_forward_m_s,
-            slip_angle_rad,
-            normal_load_n,
-            lateral_b,
-            spin_inertia_kg_m2,
-            drive_nm,
-            brake_nm,
-        } = *axle;
         let k = &self.constants;
-        let h = k.substep_s;
-        let radius = k.wheel_radius_m;
-        let rim_m_s = spin_rad_s * radius;
-        let slip_speed = wheel_forward_m_s
-            .abs()
-            .max(rim_m_s.abs())
-            .max(k.slip_speed_floor_m_s);
-        let slip_ratio = (rim_m_s - wheel_forward_m_s) / slip_speed;
-        let force = k
-            .tyre
-            .forces(lateral_b, slip_ratio, slip_angle_rad, normal_load_n);
-        // ∂F_x/∂ω, with the slip denominator held: an over-estimate while driving, which
-        // only adds damping to the transient. The falling side of the curve stays explicit.
-        let force_per_spin = force.longitudinal_slope_n.max(0.0) * radius / slip_speed;
-        let effective_inertia = spin_inertia_kg_m2 + h * radius * force_per_spin;
-        let free_spin =
-            spin_rad_s + h * (drive_nm - radius * force.longitudinal_n) / effective_inertia;
-        let brake_spin = h * brake_nm / effective_inertia;
-        let new_spin = if free_spin.abs() <= brake_spin {
-            0.0
-        } else {
-            free_spin - brake_spin.copysign(free_spin)
-        };
-        let new_spin = new_spin.max(0.0);
-        AxleStep {
-            spin_rad_s: new_spin,
-            longitudinal_n: force.longitudinal_n + force_per_spin * (new_spin - spin_rad_s),
-            lateral_n: force.lateral_n,
+        SpinStep {
+            step_s: k.substep_s,
+            wheel_radius_m: k.wheel_radius_m,
+            slip_speed_floor_m_s: k.slip_speed_floor_m_s,
         }
+        .step(&k.tyre, axle)
     }
 
     fn substep(&mut self, held: &HeldInput) {
@@ -651,6 +672,39 @@ impl VehicleModel {
             ..VehicleMotion::default()
         }
     }
+}
+
+/// Check the input; a non-finite field keeps its last good value (`last`), a pedal is
+/// clamped to 0…1. Either counts one input fault in `faults`.
+fn accept_input(input: &DriverInput, last: &HeldInput, faults: &mut u64) -> HeldInput {
+    let mut fault = false;
+    let mut take = |value: f64, last: f64, min: f64, max: f64| -> f64 {
+        if !value.is_finite() {
+            fault = true;
+            last
+        } else if value < min || value > max {
+            fault = true;
+            value.clamp(min, max)
+        } else {
+            value
+        }
+    };
+    let held = HeldInput {
+        steering_wheel_angle_rad: take(
+            input.steering_wheel_angle_rad,
+            last.steering_wheel_angle_rad,
+            f64::MIN,
+            f64::MAX,
+        ),
+        throttle_ratio: take(input.throttle_ratio, last.throttle_ratio, 0.0, 1.0),
+        brake_ratio: take(input.brake_ratio, last.brake_ratio, 0.0, 1.0),
+        clutch_ratio: take(input.clutch_ratio, last.clutch_ratio, 0.0, 1.0),
+        drive_engaged: input.gear >= 1,
+    };
+    if fault {
+        *faults = faults.saturating_add(1);
+    }
+    held
 }
 
 /// The angle in (−π, π].

@@ -17,8 +17,25 @@ fn input(steering_wheel_angle_rad: f64, throttle_ratio: f64, brake_ratio: f64) -
     }
 }
 
-fn model(params: &VehicleParams) -> VehicleModel {
-    VehicleModel::new(params, TICK_S).expect("valid parameters")
+fn model(params: &VehicleParams) -> SingleTrackModel {
+    let params = VehicleParams {
+        model: VehicleModelKind::SingleTrack,
+        ..params.clone()
+    };
+    SingleTrackModel::new(&params, TICK_S).expect("valid parameters")
+}
+
+#[test]
+fn the_model_key_selects_the_core_and_two_track_is_the_default() {
+    let params = VehicleParams::default();
+    let vehicle = VehicleModel::new(&params, TICK_S).expect("valid parameters");
+    assert_eq!(vehicle.kind(), VehicleModelKind::TwoTrack);
+    let single = VehicleParams {
+        model: VehicleModelKind::SingleTrack,
+        ..VehicleParams::default()
+    };
+    let vehicle = VehicleModel::new(&single, TICK_S).expect("valid parameters");
+    assert_eq!(vehicle.kind(), VehicleModelKind::SingleTrack);
 }
 
 /// A PI speed controller on the throttle, standing in for a driver holding the speed.
@@ -487,7 +504,7 @@ fn construction_rejects_bad_ticks_and_unstable_substeps() {
     let params = VehicleParams::default();
     for bad in [0.0, -1e-3, f64::NAN, 1.0] {
         assert!(matches!(
-            VehicleModel::new(&params, bad),
+            SingleTrackModel::new(&params, bad),
             Err(VehicleError::InvalidTickPeriod { .. })
         ));
     }
@@ -495,13 +512,15 @@ fn construction_rejects_bad_ticks_and_unstable_substeps() {
         integration_substeps: 1,
         ..VehicleParams::default()
     };
-    let err = VehicleModel::new(&coarse, 0.01).unwrap_err();
+    let err = SingleTrackModel::new(&coarse, 0.01).unwrap_err();
     assert!(matches!(err, VehicleError::SubstepTooLong { .. }), "{err}");
     let invalid = VehicleParams {
         mass_kg: -1.0,
         ..VehicleParams::default()
     };
-    let text = VehicleModel::new(&invalid, TICK_S).unwrap_err().to_string();
+    let text = SingleTrackModel::new(&invalid, TICK_S)
+        .unwrap_err()
+        .to_string();
     assert!(text.contains("vehicle.mass_kg"), "{text}");
 }
 

@@ -22,7 +22,8 @@ struct Args {
     /// The config file (TOML); without it, the built-in defaults.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// A scripted manoeuvre by name (e.g. double-lane-change, braking).
+    /// A scripted manoeuvre by name: double-lane-change, braking, steady-state-circle,
+    /// step-steer or city (`[input] scenario`; the list is efds_config::input::SCENARIO_NAMES).
     #[arg(long, value_name = "NAME", conflicts_with_all = ["driver_csv", "motion"])]
     scenario: Option<String>,
     /// A recorded driver input (t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,...).
