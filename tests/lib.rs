@@ -155,3 +155,160 @@ pub fn child_pid(parent: u32, name: &str, timeout: std::time::Duration) -> Optio
     }
     None
 }
+
+/// Monotonic time, ns: the clock every EFDS process stamps its samples with.
+pub use efds_runtime::clock::monotonic_ns;
+
+/// At most two supervisor drives at a time in one test binary: each is seven processes
+/// at 1 kHz, and this machine has two cores shared with everything else.
+pub fn drive_slot() -> DriveSlot {
+    use std::sync::{Condvar, Mutex};
+    static SLOTS: (Mutex<u32>, Condvar) = (Mutex::new(0), Condvar::new());
+    let (lock, cvar) = &SLOTS;
+    let mut busy = lock.lock().unwrap_or_else(|e| e.into_inner());
+    while *busy >= 2 {
+        busy = cvar.wait(busy).unwrap_or_else(|e| e.into_inner());
+    }
+    *busy += 1;
+    DriveSlot {
+        release: || {
+            let (lock, cvar) = &SLOTS;
+            let mut busy = lock.lock().unwrap_or_else(|e| e.into_inner());
+            *busy -= 1;
+            cvar.notify_one();
+        },
+    }
+}
+
+/// Held while a drive runs; released when dropped.
+pub struct DriveSlot {
+    release: fn(),
+}
+
+impl Drop for DriveSlot {
+    fn drop(&mut self) {
+        (self.release)();
+    }
+}
+
+impl TestRig {
+    /// The rig's config as the processes see it.
+    pub fn load_config(&self) -> efds_config::Config {
+        efds_config::Config::load(&self.config)
+            .unwrap_or_else(|err| panic!("the test config is invalid: {err}"))
+    }
+
+    /// Run `efds-operator --config <rig> <args>`; returns its output.
+    pub fn operator(&self, args: &[&str]) -> Output {
+        Command::new(binaries_dir().join("efds-operator"))
+            .arg("--config")
+            .arg(&self.config)
+            .args(args)
+            .output()
+            .unwrap_or_else(|err| panic!("cannot run efds-operator: {err}"))
+    }
+
+    /// Send an operator command and wait for the watchdog to reach `state`; panics with
+    /// the operator's output if it does not.
+    pub fn operator_until(&self, command: &str, state: &str, timeout_s: f64) -> serde_json::Value {
+        let timeout = timeout_s.to_string();
+        let output = self.operator(&[command, "--wait", state, "--timeout", &timeout]);
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(
+            output.status.success(),
+            "efds-operator {command} --wait {state}: {stdout}\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        serde_json::from_str(stdout.trim()).unwrap_or(serde_json::Value::Null)
+    }
+
+    /// Start `efds-operator watch` (fault and park timing); give it time to subscribe.
+    pub fn spawn_watch(&self, timeout_s: f64) -> std::process::Child {
+        let child = Command::new(binaries_dir().join("efds-operator"))
+            .arg("--config")
+            .arg(&self.config)
+            .args(["watch", "--timeout", &timeout_s.to_string()])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|err| panic!("cannot run efds-operator watch: {err}"));
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        child
+    }
+
+    /// Run the buggy upstream; returns its JSON line.
+    /// With `stop_pid`, it replaces that process (SIGSTOP during the injection).
+    pub fn fault_publisher(
+        &self,
+        service: &str,
+        fault: &str,
+        count: u32,
+        stop_pid: Option<u32>,
+    ) -> serde_json::Value {
+        let mut command = Command::new(binaries_dir().join("fault-publisher"));
+        command
+            .arg("--config")
+            .arg(&self.config)
+            .args(["--service", service, "--fault", fault])
+            .args(["--count", &count.to_string()]);
+        if let Some(pid) = stop_pid {
+            command.args(["--stop-pid", &pid.to_string()]);
+        }
+        let output = command
+            .output()
+            .unwrap_or_else(|err| panic!("cannot run fault-publisher: {err}"));
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(
+            output.status.success(),
+            "fault-publisher {service} {fault}: {stdout}\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        serde_json::from_str(stdout.trim()).unwrap_or(serde_json::Value::Null)
+    }
+}
+
+/// The JSON line `efds-operator watch` printed (whether or not it saw a park).
+pub fn finish_watch(child: std::process::Child) -> serde_json::Value {
+    let output = child
+        .wait_with_output()
+        .unwrap_or_else(|err| panic!("efds-operator watch: {err}"));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|err| {
+        panic!(
+            "efds-operator watch printed no JSON ({err}): {stdout}\n{}",
+            String::from_utf8_lossy(&output.stderr)
+        )
+    })
+}
+
+/// Send a signal to a process.
+pub fn signal(pid: u32, signal: &str) {
+    let status = Command::new("kill")
+        .args([&format!("-{signal}"), &pid.to_string()])
+        .status();
+    assert!(
+        status.as_ref().is_ok_and(|s| s.success()),
+        "kill -{signal} {pid}: {status:?}"
+    );
+}
+
+/// Margin on the park-time bound, s: the watchdog path's final exponential approach to
+/// within 0.1 mm (20 ms time constant, ~0.15 s from a few mm), the PLC's 20 ms lag and
+/// its own last 0.1 mm at the parking speed, its 10 ms status period, and scheduling on
+/// a loaded two-core machine.
+pub const PARK_MARGIN_S: f64 = 0.5;
+
+/// The longest time the watchdog's limits allow for parking from `distance_m` from the
+/// middle moving at `speed_m_s`: brake at half the acceleration limit (the follower's
+/// braking-distance cap plans with half) from the speed to the parking speed the other
+/// way, four jerk-limited acceleration ramps, the distance plus the braking overshoot at
+/// the parking speed, plus [`PARK_MARGIN_S`].
+pub fn park_time_bound_s(config: &efds_config::Config, distance_m: f64, speed_m_s: f64) -> f64 {
+    let w = &config.watchdog;
+    let a = 0.5 * w.max_stroke_acceleration_m_s2;
+    let vp = w.parking_speed_m_s;
+    let ramps_s = 4.0 * w.max_stroke_acceleration_m_s2 / w.max_stroke_jerk_m_s3;
+    let brake_s = (speed_m_s.abs() + vp) / a;
+    let overshoot_m = speed_m_s * speed_m_s / (2.0 * a);
+    brake_s + ramps_s + (distance_m + overshoot_m) / vp + PARK_MARGIN_S
+}

@@ -170,6 +170,8 @@ coded_enum! {
         Reset = 8 => "reset",
         /// The PLC reported a fault or e-stop.
         PlcFault = 9 => "plc-fault",
+        /// The driver input went stale (an unplugged wheel, a stopped input process).
+        StaleDriverInput = 10 => "stale-driver-input",
     }
 }
 
@@ -199,6 +201,8 @@ coded_enum! {
         Unreachable = 9 => "unreachable",
         /// The command's actuator count does not match the rig.
         ActuatorCount = 10 => "actuator-count",
+        /// The newest driver input is older than `watchdog.driver_input_stale_ms`.
+        DriverInputStale = 11 => "driver-input-stale",
     }
 }
 

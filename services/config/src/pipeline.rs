@@ -274,6 +274,24 @@ pub struct SupervisorParams {
     pub heartbeat_timeout_s: f64,
     /// Start the watchdog's soft start as soon as every stage is ready.
     pub auto_start: bool,
+    /// What to do when a model process (input, vehicle, mca, ik) dies: always park first
+    /// and report; then stop everything, or restart the dead process and stay parked
+    /// until an operator start. A dead watchdog, plc-udp or plc-sim always stops.
+    pub on_model_exit: ModelExitPolicy,
+    /// With `park-and-restart`: restarts allowed per model process before the
+    /// supervisor stops instead (a process that keeps dying is not restarted forever).
+    pub max_model_restarts: u32,
+}
+
+/// `[supervisor] on_model_exit`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelExitPolicy {
+    /// Park, report, stop every process (the run fails).
+    ParkAndStop,
+    /// Park, report, restart the dead process; motion resumes through a soft start only
+    /// on an operator start command, never by itself.
+    ParkAndRestart,
 }
 
 impl Default for SupervisorParams {
@@ -283,6 +301,8 @@ impl Default for SupervisorParams {
             park_timeout_s: 10.0,
             heartbeat_timeout_s: 1.0,
             auto_start: true,
+            on_model_exit: ModelExitPolicy::ParkAndStop,
+            max_model_restarts: 3,
         }
     }
 }
@@ -302,6 +322,12 @@ impl SupervisorParams {
             self.heartbeat_timeout_s,
             0.2,
             60.0,
+        )?;
+        check::int_in_range(
+            "supervisor.max_model_restarts",
+            i64::from(self.max_model_restarts),
+            0,
+            1000,
         )
     }
 }
@@ -330,6 +356,36 @@ mod tests {
         let err = placement.validate().unwrap_err().to_string();
         assert!(
             err.contains("placement.vehicle.priority") && err.contains("120"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_model_exit_policy_parses_its_two_names_and_rejects_others() {
+        let parse = |text: &str| toml::from_str::<SupervisorParams>(text);
+        assert_eq!(
+            parse("on_model_exit = \"park-and-restart\"")
+                .unwrap()
+                .on_model_exit,
+            ModelExitPolicy::ParkAndRestart
+        );
+        assert_eq!(
+            parse("on_model_exit = \"park-and-stop\"")
+                .unwrap()
+                .on_model_exit,
+            ModelExitPolicy::ParkAndStop
+        );
+        let err = parse("on_model_exit = \"restart\"")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("park-and-restart"), "{err}");
+        let params = SupervisorParams {
+            max_model_restarts: 5000,
+            ..SupervisorParams::default()
+        };
+        let err = params.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("supervisor.max_model_restarts") && err.contains("5000"),
             "{err}"
         );
     }

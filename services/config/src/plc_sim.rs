@@ -52,6 +52,81 @@ pub struct PlcSimParams {
     pub acceleration_window_datagrams: u32,
     /// The time base of the speed and acceleration checks.
     pub time_base: JudgeTimeBase,
+    /// Link impairments for fault-injection tests (`[plc_sim.impairments]`); off by default.
+    pub impairments: ImpairmentParams,
+}
+
+/// `[plc_sim.impairments]`: what the simulated link does to datagrams, for tests. Every
+/// impairment acts only inside the window that opens `from_s` after the first datagram
+/// arrived and lasts `duration_s`; with `duration_s = 0` (the default) the link is perfect.
+/// The random choices come from a generator seeded with `seed`, so a run is repeatable
+/// for the same arrival order.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImpairmentParams {
+    /// Start of the window after the first datagram, s.
+    pub from_s: f64,
+    /// Length of the window, s (0 = no impairment at all).
+    pub duration_s: f64,
+    /// Share of incoming datagrams lost, 0..=1 (1 = the PLC is unreachable).
+    pub loss_ratio: f64,
+    /// Share of incoming datagrams with one bit flipped, 0..=1.
+    pub corrupt_ratio: f64,
+    /// Share of incoming datagrams delivered twice, 0..=1.
+    pub duplicate_ratio: f64,
+    /// Share of incoming datagrams held back and delivered after the next one, 0..=1.
+    pub reorder_ratio: f64,
+    /// Every incoming datagram is delivered this much later, ms.
+    pub delay_ms: u32,
+    /// Share of the outgoing status datagrams lost, 0..=1.
+    pub status_loss_ratio: f64,
+    /// A malformed status datagram (wrong length, magic, version or CRC, in turn) is sent
+    /// to the host this often, ms (0 = never).
+    pub garbage_status_period_ms: u32,
+    /// Seed of the random choices.
+    pub seed: u64,
+}
+
+impl Default for ImpairmentParams {
+    fn default() -> Self {
+        Self {
+            from_s: 0.0,
+            duration_s: 0.0,
+            loss_ratio: 0.0,
+            corrupt_ratio: 0.0,
+            duplicate_ratio: 0.0,
+            reorder_ratio: 0.0,
+            delay_ms: 0,
+            status_loss_ratio: 0.0,
+            garbage_status_period_ms: 0,
+            seed: 1,
+        }
+    }
+}
+
+impl ImpairmentParams {
+    /// Check every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let key = |name: &str| format!("plc_sim.impairments.{name}");
+        check::in_range(&key("from_s"), self.from_s, 0.0, 86_400.0)?;
+        check::in_range(&key("duration_s"), self.duration_s, 0.0, 86_400.0)?;
+        for (name, ratio) in [
+            ("loss_ratio", self.loss_ratio),
+            ("corrupt_ratio", self.corrupt_ratio),
+            ("duplicate_ratio", self.duplicate_ratio),
+            ("reorder_ratio", self.reorder_ratio),
+            ("status_loss_ratio", self.status_loss_ratio),
+        ] {
+            check::in_range(&key(name), ratio, 0.0, 1.0)?;
+        }
+        check::int_in_range(&key("delay_ms"), i64::from(self.delay_ms), 0, 200)?;
+        check::int_in_range(
+            &key("garbage_status_period_ms"),
+            i64::from(self.garbage_status_period_ms),
+            0,
+            10_000,
+        )
+    }
 }
 
 impl Default for PlcSimParams {
@@ -68,6 +143,7 @@ impl Default for PlcSimParams {
             mode_change_tolerance_m: 0.001,
             acceleration_window_datagrams: 5,
             time_base: JudgeTimeBase::Origin,
+            impairments: ImpairmentParams::default(),
         }
     }
 }
@@ -129,7 +205,8 @@ impl PlcSimParams {
             i64::from(self.acceleration_window_datagrams),
             1,
             100,
-        )
+        )?;
+        self.impairments.validate()
     }
 }
 
@@ -196,6 +273,53 @@ mod tests {
         for (params, key) in cases {
             assert_eq!(key_of(params.validate().unwrap_err()), key);
         }
+    }
+
+    #[test]
+    fn impairment_values_out_of_range_are_named() {
+        let with = |impairments: ImpairmentParams| PlcSimParams {
+            impairments,
+            ..PlcSimParams::default()
+        };
+        let cases: [(ImpairmentParams, &str); 4] = [
+            (
+                ImpairmentParams {
+                    loss_ratio: 1.5,
+                    ..ImpairmentParams::default()
+                },
+                "plc_sim.impairments.loss_ratio",
+            ),
+            (
+                ImpairmentParams {
+                    reorder_ratio: f64::NAN,
+                    ..ImpairmentParams::default()
+                },
+                "plc_sim.impairments.reorder_ratio",
+            ),
+            (
+                ImpairmentParams {
+                    delay_ms: 201,
+                    ..ImpairmentParams::default()
+                },
+                "plc_sim.impairments.delay_ms",
+            ),
+            (
+                ImpairmentParams {
+                    duration_s: -1.0,
+                    ..ImpairmentParams::default()
+                },
+                "plc_sim.impairments.duration_s",
+            ),
+        ];
+        for (impairments, key) in cases {
+            assert_eq!(key_of(with(impairments).validate().unwrap_err()), key);
+        }
+        #[derive(Debug, Deserialize)]
+        #[allow(dead_code)]
+        struct Wrap {
+            plc_sim: PlcSimParams,
+        }
+        assert!(toml::from_str::<Wrap>("[plc_sim.impairments]\nloss = 0.1\n").is_err());
     }
 
     #[test]

@@ -35,6 +35,11 @@ pub struct WatchdogParams {
     pub soft_start_s: f64,
     /// Speed of the smooth return to the middle, m/s.
     pub parking_speed_m_s: f64,
+    /// Once a driver input has been seen, the newest one must have been published at most
+    /// this long ago while soft-starting or active, else a driver-input fault parks the
+    /// platform (an unplugged wheel, a stopped input process), ms. The vehicle stage also
+    /// releases the throttle of an input older than this. At least a few input periods.
+    pub driver_input_stale_ms: f64,
 }
 
 impl Default for WatchdogParams {
@@ -53,6 +58,7 @@ impl Default for WatchdogParams {
             gross_breach_factor: 1.5,
             soft_start_s: 3.0,
             parking_speed_m_s: 0.05,
+            driver_input_stale_ms: 200.0,
         }
     }
 }
@@ -122,6 +128,12 @@ impl WatchdogParams {
             self.parking_speed_m_s,
             0.0,
             self.max_stroke_speed_m_s,
+        )?;
+        check::in_range(
+            "watchdog.driver_input_stale_ms",
+            self.driver_input_stale_ms,
+            50.0,
+            10_000.0,
         )
     }
 }

@@ -118,6 +118,10 @@ fn run() -> anyhow::Result<()> {
     let mut last_park_sent_ns = 0u64;
     let mut last_origin_tick = 0u64;
     let mut last_origin_ns = 0u64;
+    // Publish time of that setpoint and when plc-udp took it: the watchdog → plc-udp hop,
+    // carried (sampled at the status rate) in the PlcStatus header.
+    let mut last_input_publish_ns = 0u64;
+    let mut last_input_receive_ns = 0u64;
     let mut datagram_origin_ns = 0u64;
     let mut park_latched = false;
     let mut last_sent_mode = SetpointMode::Park;
@@ -176,6 +180,8 @@ fn run() -> anyhow::Result<()> {
                         }
                         last_origin_tick = sample.header.tick;
                         last_origin_ns = sample.header.t_origin_ns;
+                        last_input_publish_ns = sample.header.t_publish_ns;
+                        last_input_receive_ns = started_ns;
                     }
                     stats.record_loop(sent_ns.saturating_sub(started_ns));
                 }
@@ -239,6 +245,8 @@ fn run() -> anyhow::Result<()> {
             }
             .code();
             status.header = SampleHeader::for_sample::<PlcStatus>(last_origin_tick, last_origin_ns);
+            status.header.t_input_publish_ns = last_input_publish_ns;
+            status.header.t_input_receive_ns = last_input_receive_ns;
             status.datagrams_sent = link.datagrams_sent;
             status.send_deadline_misses = stats.deadline_misses;
             status.setpoints_rejected = guard.total_rejections();
@@ -288,6 +296,7 @@ fn drain_status(link: &Link, buffer: &mut [u8; 1500], status: &mut PlcStatus, no
                 }
                 match decode_status_v1(&buffer[..len]) {
                     Ok(frame) => {
+                        report_plc_fault(status, frame.state, frame.fault_bits);
                         status.status_received += 1;
                         status.t_last_status_ns = now_ns;
                         status.plc_state = frame.state.code();
@@ -302,6 +311,17 @@ fn drain_status(link: &Link, buffer: &mut [u8; 1500], status: &mut PlcStatus, no
             // as ConnectionRefused while the PLC is not up yet) are not datagrams.
             Err(_) => return,
         }
+    }
+}
+
+/// Say once when the PLC starts reporting a fault or e-stop, or its fault bits change (the
+/// watchdog acts on the state it reads from `PlcStatus`; this is for the operator's log).
+fn report_plc_fault(status: &PlcStatus, state: PlcState, fault_bits: u32) {
+    let was = PlcState::from_code(status.plc_state);
+    let faulted = matches!(state, PlcState::Fault | PlcState::EStop);
+    let first = status.status_received == 0;
+    if (faulted && (first || was != Some(state))) || (!first && fault_bits != status.fault_bits) {
+        eprintln!("plc-udp: the PLC reports state {state}, fault bits {fault_bits:#010x}");
     }
 }
 

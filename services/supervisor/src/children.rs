@@ -10,7 +10,7 @@ use anyhow::{bail, Context};
 use shared_types::StageId;
 
 /// A process to start.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct ChildSpec {
     name: String,
     path: PathBuf,
@@ -78,7 +78,7 @@ impl ChildSpec {
     /// Start it: in its own process group (a Ctrl-C at the terminal reaches only the
     /// supervisor, which parks before it stops the children), and with SIGTERM as its
     /// parent-death signal (if the supervisor is killed, plc-udp still sends park).
-    pub fn spawn(self) -> anyhow::Result<Child> {
+    pub fn spawn(&self) -> anyhow::Result<Child> {
         let mut command = Command::new(&self.path);
         command
             .args(&self.args)
@@ -101,12 +101,13 @@ impl ChildSpec {
             .spawn()
             .with_context(|| format!("cannot start {}", self.path.display()))?;
         Ok(Child {
-            name: self.name,
+            name: self.name.clone(),
             pid: process.id(),
             process,
             exit: None,
-            report_path: self.report_path,
+            report_path: self.report_path.clone(),
             terminated_by_us: false,
+            spec: self.clone(),
         })
     }
 }
@@ -122,6 +123,8 @@ pub struct Child {
     exit: Option<ExitStatus>,
     report_path: Option<PathBuf>,
     terminated_by_us: bool,
+    /// How it was started, to start it again.
+    spec: ChildSpec,
 }
 
 impl Child {
@@ -140,6 +143,11 @@ impl Child {
                 describe(status)
             )
         })
+    }
+
+    /// Start the same process again (after it exited and was reaped).
+    pub fn respawn(&self) -> anyhow::Result<Child> {
+        self.spec.spawn()
     }
 
     /// SIGTERM, wait up to `grace`, then SIGKILL; always reaps.

@@ -27,7 +27,8 @@ use shared_types::{
 };
 
 use children::{Child, ChildSpec};
-use report::{ProcessReport, RunReport};
+use efds_config::pipeline::ModelExitPolicy;
+use report::{ProcessReport, RestartReport, RunReport};
 
 /// Start the EFDS motion pipeline and run it.
 #[derive(Debug, Parser)]
@@ -56,6 +57,9 @@ struct Args {
 /// The stop reasons of an ordered stop.
 const STOP_DURATION: &str = "duration elapsed";
 const STOP_SIGNAL: &str = "SIGINT/SIGTERM";
+
+/// The model processes that `[supervisor] on_model_exit = "park-and-restart"` restarts.
+const MODEL_STAGES: [StageId; 4] = [StageId::Input, StageId::Vehicle, StageId::Mca, StageId::Ik];
 
 /// The stage processes, downstream first so that every subscriber exists before its
 /// publisher starts.
@@ -267,6 +271,7 @@ fn run() -> anyhow::Result<ExitCode> {
     let run_started = Instant::now();
     let mut next_status = Instant::now() + Duration::from_secs(1);
     let mut last_vehicle_loops = 0u64;
+    let mut restarts: Vec<RestartReport> = Vec::new();
     while stop_reason.is_none() {
         std::thread::sleep(Duration::from_millis(20));
         observed.poll(&ports)?;
@@ -277,8 +282,16 @@ fn run() -> anyhow::Result<ExitCode> {
             .is_some_and(|d| run_started.elapsed().as_secs_f64() >= d)
         {
             stop_reason = Some(STOP_DURATION.to_string());
-        } else if let Some(dead) = children.iter_mut().find_map(Child::check_exit) {
-            stop_reason = Some(dead);
+        } else if let Some(index) = children.iter_mut().position(|c| c.check_exit().is_some()) {
+            stop_reason = on_dead_child(
+                &config,
+                &mut ports,
+                &mut observed,
+                &mut children,
+                index,
+                run_started,
+                &mut restarts,
+            )?;
         } else if let Some(stale) = stale_heartbeat(&config, &observed) {
             stop_reason = Some(stale);
         }
@@ -317,6 +330,7 @@ fn run() -> anyhow::Result<ExitCode> {
         &children,
         plc_report,
         placement,
+        restarts,
     );
     println!("{}", report.summary());
     if let Some(path) = &args.report {
@@ -471,6 +485,7 @@ fn build_report(
     children: &[Child],
     plc_report: Option<serde_json::Value>,
     supervisor_placement: efds_runtime::PlacementOutcome,
+    restarts: Vec<RestartReport>,
 ) -> RunReport {
     let processes = children
         .iter()
@@ -493,5 +508,114 @@ fn build_report(
         plc_report,
         processes,
         supervisor_placement,
+        restarts,
     }
+}
+
+/// A child died: the stop reason, or `None` when the policy restarted it. Every case
+/// parks first; `park-and-restart` then restarts a dead model process (after cleaning
+/// its dead iceoryx2 node so that the new one can open the same services) and waits for
+/// its ready heartbeat. It never starts motion: the watchdog stays parked (or in its
+/// latched fault) until an operator start (and reset).
+fn on_dead_child(
+    config: &Config,
+    ports: &mut Ports,
+    observed: &mut Observed,
+    children: &mut [Child],
+    index: usize,
+    run_started: Instant,
+    restarts: &mut Vec<RestartReport>,
+) -> anyhow::Result<Option<String>> {
+    let dead = children[index].check_exit().unwrap_or_default();
+    let name = children[index].name.clone();
+    let stage = MODEL_STAGES.iter().find(|s| s.as_str() == name).copied();
+    let restarts_so_far = restarts.iter().filter(|r| r.name == name).count();
+    let Some(stage) = stage else {
+        return Ok(Some(dead));
+    };
+    if config.supervisor.on_model_exit != ModelExitPolicy::ParkAndRestart {
+        return Ok(Some(dead));
+    }
+    if restarts_so_far >= config.supervisor.max_model_restarts as usize {
+        return Ok(Some(format!(
+            "{dead} (restarted {restarts_so_far} time(s) already, `supervisor.max_model_restarts` = {})",
+            config.supervisor.max_model_restarts
+        )));
+    }
+    let t_s = run_started.elapsed().as_secs_f64();
+    let watchdog_state = observed
+        .watchdog_state()
+        .map_or("?", WatchdogState::as_str)
+        .to_string();
+    eprintln!("supervisor: {dead}: parking the platform, then restarting it");
+    let parked = park(config, ports, observed, children)?;
+    // The fault the dead process caused (e.g. stale input) is latched by now.
+    let fault_limit = observed
+        .watchdog
+        .and_then(|w| shared_types::LimitKind::from_code(w.fault_limit))
+        .map(|k| k.as_str().to_string());
+    let mut record = RestartReport {
+        name: name.clone(),
+        old_pid: children[index].pid,
+        exit: children[index].exit_text(),
+        t_s,
+        parked,
+        new_pid: None,
+        watchdog_state,
+        fault_limit,
+    };
+    if !parked {
+        restarts.push(record);
+        return Ok(Some(format!(
+            "{dead}; not restarted: the platform did not park"
+        )));
+    }
+    // The dead child is reaped (check_exit); its node is now dead and can be cleaned.
+    let cleaned = cleanup_dead_nodes()?;
+    if cleaned > 0 {
+        eprintln!("supervisor: cleaned up {cleaned} dead iceoryx2 node(s) of {name}");
+    }
+    if let Some(slot) = stage_index(stage.code()) {
+        observed.heartbeats[slot] = None;
+        observed.heartbeat_seen[slot] = None;
+    }
+    let mut child = match children[index].respawn() {
+        Ok(child) => child,
+        Err(err) => {
+            restarts.push(record);
+            return Ok(Some(format!("{dead}; restart failed: {err:#}")));
+        }
+    };
+    record.new_pid = Some(child.pid);
+    let deadline = Instant::now() + Duration::from_secs_f64(config.supervisor.startup_timeout_s);
+    loop {
+        observed.poll(ports)?;
+        if let Some(exit) = child.check_exit() {
+            children[index] = child;
+            restarts.push(record);
+            return Ok(Some(format!("restarted {exit}")));
+        }
+        if observed
+            .heartbeat(stage)
+            .is_some_and(|beat| beat.ready != 0)
+        {
+            break;
+        }
+        if Instant::now() >= deadline {
+            children[index] = child;
+            restarts.push(record);
+            return Ok(Some(format!(
+                "restarted {name} sent no ready heartbeat within {} s",
+                config.supervisor.startup_timeout_s
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    eprintln!(
+        "supervisor: restarted {name} (pid {}); the platform stays parked until an operator start",
+        child.pid
+    );
+    children[index] = child;
+    restarts.push(record);
+    Ok(None)
 }

@@ -61,6 +61,42 @@ fn us(ns: u64) -> f64 {
     (ns as f64 / 1e3 * 10.0).round() / 10.0
 }
 
+/// One restart of a dead model process (policy `park-and-restart`).
+#[derive(Debug, Clone)]
+pub struct RestartReport {
+    /// The process's binary name.
+    pub name: String,
+    /// The pid of the process that died.
+    pub old_pid: u32,
+    /// How it ended ("signal 9", "exit code 1").
+    pub exit: String,
+    /// When it was found dead, s since the run started.
+    pub t_s: f64,
+    /// True when the watchdog and the PLC reported parked before the restart.
+    pub parked: bool,
+    /// The pid of the new process (None: it could not be started or never got ready).
+    pub new_pid: Option<u32>,
+    /// The watchdog's state and fault kind when the process was found dead.
+    pub watchdog_state: String,
+    /// The watchdog's latched fault kind at that time, if any.
+    pub fault_limit: Option<String>,
+}
+
+impl RestartReport {
+    fn to_json(&self) -> Value {
+        json!({
+            "name": self.name,
+            "old_pid": self.old_pid,
+            "exit": self.exit,
+            "t_s": (self.t_s * 1000.0).round() / 1000.0,
+            "parked": self.parked,
+            "new_pid": self.new_pid,
+            "watchdog_state": self.watchdog_state,
+            "fault_limit": self.fault_limit,
+        })
+    }
+}
+
 /// Everything the supervisor learned about a run.
 #[derive(Debug, Clone)]
 pub struct RunReport {
@@ -84,6 +120,8 @@ pub struct RunReport {
     pub processes: Vec<ProcessReport>,
     /// The supervisor's own placement.
     pub supervisor_placement: PlacementOutcome,
+    /// Restarts of dead model processes, in order.
+    pub restarts: Vec<RestartReport>,
 }
 
 impl RunReport {
@@ -105,7 +143,7 @@ impl RunReport {
     }
 
     /// True when the platform parked without a latched fault, every process exited
-    /// cleanly and the PLC saw no violation.
+    /// cleanly, none had to be restarted, and the PLC saw no violation.
     pub fn clean(&self) -> bool {
         let watchdog_ok = self.watchdog.is_some_and(|w| {
             !matches!(
@@ -115,6 +153,7 @@ impl RunReport {
         });
         self.parked
             && watchdog_ok
+            && self.restarts.is_empty()
             && self.processes.iter().all(|p| p.exited_ok)
             && self.plc_violations().unwrap_or(0) == 0
     }
@@ -188,6 +227,7 @@ impl RunReport {
             "timer_deadline_misses": self.vehicle.map_or(0, |b| b.deadline_misses),
             "stop_reason": self.stop_reason,
             "parked": self.parked,
+            "restarts": self.restarts.iter().map(RestartReport::to_json).collect::<Vec<_>>(),
             "end_to_end_latency_us": latency,
             "processes": processes,
             "watchdog": watchdog,

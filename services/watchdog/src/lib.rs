@@ -12,9 +12,22 @@
 
 use efds_config::{PlatformParams, WatchdogParams};
 use shared_types::{
-    ActuatorCommand, ApprovedSetpoint, LimitKind, OperatorCommandKind, PlcState, SampleHeader,
-    SetpointMode, TransitionReason, WatchdogState, WatchdogStatus, LIMIT_KIND_SLOTS, MAX_ACTUATORS,
+    ActuatorCommand, ApprovedSetpoint, LimitKind, OperatorCommandKind, PlcLinkState, PlcState,
+    PlcStatus, SampleHeader, SetpointMode, TransitionReason, WatchdogState, WatchdogStatus,
+    LIMIT_KIND_SLOTS, MAX_ACTUATORS,
 };
+
+/// What the watchdog believes of the PLC from plc-udp's latest status: the PLC's own state
+/// while the link is live. A link that timed out, or that never carried a status, counts
+/// as a PLC that does not follow ([`PlcState::Off`]): while soft-starting or active that
+/// becomes a plc-fault after `PLC_NOT_FOLLOWING_NS`, so the platform is never driven
+/// toward a PLC nobody hears (a PLC that stopped answering, or none at all).
+pub fn plc_state_from_status(status: &PlcStatus) -> PlcState {
+    match PlcLinkState::from_code(status.link_state) {
+        Some(PlcLinkState::Ok) => PlcState::from_code(status.plc_state).unwrap_or(PlcState::Off),
+        _ => PlcState::Off,
+    }
+}
 
 /// Speed and position tolerance at which a parking path counts as arrived.
 const ARRIVED_POSITION_M: f64 = 1e-4;
@@ -25,6 +38,9 @@ const SPIKE_TOLERANCE_M: f64 = 1e-4;
 /// is a fault, ns: long enough for the PLC's first status after a soft start (status
 /// every 10 ms), short against the PLC's own parking.
 const PLC_NOT_FOLLOWING_NS: u64 = 100_000_000;
+/// The most periods of path one step may cover (see [`Watchdog::step`]): longer than the
+/// shell's fallback wake-ups (a few periods), short enough that a stall is not jumped over.
+const MAX_CATCH_UP_PERIODS: u32 = 10;
 /// Position gain of the path follower, 1/s: a 20 ms time constant on top of the velocity
 /// feed-forward, slow enough that near the target neither the acceleration nor the jerk
 /// limit saturates (no limit cycle), fast enough to remove a few mm of error in 0.1 s.
@@ -54,6 +70,7 @@ struct Limits {
     gross_factor: f64,
     soft_start_s: f64,
     parking_speed_m_s: f64,
+    driver_input_stale_ns: u64,
 }
 
 /// One finding of the command check.
@@ -103,6 +120,9 @@ pub struct Watchdog {
     transitions: u64,
     t_last_transition_ns: u64,
     last_header: SampleHeader,
+    /// Publish time of the newest driver input seen, ns; `None` before the first (the
+    /// driver-input check is armed by it: a replay of recorded motion has no driver).
+    driver_input_published_ns: Option<u64>,
 }
 
 /// What the watchdog produced in one step.
@@ -137,6 +157,7 @@ impl Watchdog {
             gross_factor: params.gross_breach_factor,
             soft_start_s: params.soft_start_s,
             parking_speed_m_s: params.parking_speed_m_s,
+            driver_input_stale_ns: (params.driver_input_stale_ms * 1e6) as u64,
         };
         let mut axes = [Axis::default(); MAX_ACTUATORS];
         for axis in axes.iter_mut().take(limits.actuator_count) {
@@ -166,6 +187,7 @@ impl Watchdog {
             transitions: 0,
             t_last_transition_ns: 0,
             last_header: SampleHeader::default(),
+            driver_input_published_ns: None,
         }
     }
 
@@ -177,6 +199,17 @@ impl Watchdog {
     /// Hits of one limit so far.
     pub fn limit_hits(&self, kind: LimitKind) -> u64 {
         self.limit_hits[kind.code() as usize]
+    }
+
+    /// A driver input was published at `published_ns` (its header's `t_publish_ns`). The
+    /// shell calls this for every driver input it takes off its subscriber; from the first
+    /// one on, the newest must stay younger than `watchdog.driver_input_stale_ms` while
+    /// soft-starting or active, else the watchdog faults ([`LimitKind::DriverInputStale`]).
+    pub fn note_driver_input(&mut self, published_ns: u64) {
+        let newest = self
+            .driver_input_published_ns
+            .map_or(published_ns, |n| n.max(published_ns));
+        self.driver_input_published_ns = Some(newest);
     }
 
     /// One step at monotonic time `now_ns`: an operator command if one arrived, the newest
@@ -199,13 +232,19 @@ impl Watchdog {
         if gap_ns > self.limits.stale_ns {
             self.awake_since_ns = now_ns;
         }
-        // The path never advances by more than two periods in one step, so that after a
-        // stall it resumes from where it was instead of jumping to where it would be.
-        let dt_s = if gap_ns == 0 {
+        // The path follows real time: a step covers the gap since the last one (when the
+        // chain upstream is silent the shell steps only every few periods), integrated in
+        // sub-steps of at most one period so the path is the same however it is sampled.
+        // It never catches up more than MAX_CATCH_UP_PERIODS, so that after a stall it
+        // resumes from where it was instead of jumping to where it would be.
+        let covered_s = if gap_ns == 0 {
             self.tick_period_s
         } else {
-            (gap_ns as f64 * 1e-9).min(2.0 * self.tick_period_s)
+            (gap_ns as f64 * 1e-9).min(MAX_CATCH_UP_PERIODS as f64 * self.tick_period_s)
         };
+        let substeps =
+            ((covered_s / self.tick_period_s).ceil() as u32).clamp(1, MAX_CATCH_UP_PERIODS);
+        let dt_s = covered_s / f64::from(substeps);
         self.last_step_ns = Some(now_ns);
 
         if let Some(kind) = operator {
@@ -218,7 +257,10 @@ impl Watchdog {
             None => self.ticks_without_command += 1,
         }
         self.check_freshness(now_ns);
-        self.advance_state(now_ns, dt_s);
+        self.check_driver_input(now_ns);
+        for _ in 0..substeps {
+            self.advance_state(now_ns, dt_s);
+        }
         // A step without an accepted command is timed by the watchdog's own clock, so the
         // setpoint stream's origin times keep advancing while the chain upstream is silent
         // or refused.
@@ -236,6 +278,7 @@ impl Watchdog {
             OperatorCommandKind::Start => {
                 if self.state == WatchdogState::Parked {
                     self.start_requested = true;
+                    self.forget_upstream();
                 }
             }
             OperatorCommandKind::Park => {
@@ -258,6 +301,7 @@ impl Watchdog {
                 if matches!(self.state, WatchdogState::Fault | WatchdogState::EStop) {
                     self.fault_limit = None;
                     self.breach_streak = 0;
+                    self.forget_upstream();
                     let next = if self.at_middle() {
                         WatchdogState::Parked
                     } else {
@@ -267,6 +311,17 @@ impl Watchdog {
                 }
             }
         }
+    }
+
+    /// Forget the tick order and the last good command: on an operator start or reset,
+    /// while nothing is driven by upstream commands. A restarted vehicle counts its
+    /// ticks from 1 again; without this, every command of the new process would be
+    /// refused as going backwards. (Ticks are the pipeline's order; the per-publisher
+    /// header sequence is not, since two publishers or a restart each count from 1.)
+    /// The soft start then ramps from where the path is to the first fresh command.
+    fn forget_upstream(&mut self) {
+        self.last_seen_tick = None;
+        self.last_good = None;
     }
 
     /// Check a command against every limit; count every hit; keep it if it passed.
@@ -452,6 +507,27 @@ impl Watchdog {
             self.fault_limit = Some(LimitKind::Stale);
             self.limit_hits[LimitKind::Stale.code() as usize] += 1;
             self.transition(now_ns, WatchdogState::Fault, TransitionReason::StaleInput);
+        }
+    }
+
+    /// The driver must still be there: a stale driver input (once one was seen) while
+    /// soft-starting or active is a fault of its own kind, which parks. A stall of the
+    /// watchdog itself does not count (as in [`Self::check_freshness`]): the shell takes
+    /// the waiting driver inputs off before it steps.
+    fn check_driver_input(&mut self, now_ns: u64) {
+        let live = matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active);
+        let Some(published_ns) = self.driver_input_published_ns else {
+            return;
+        };
+        let since_ns = published_ns.max(self.awake_since_ns);
+        if live && now_ns.saturating_sub(since_ns) > self.limits.driver_input_stale_ns {
+            self.fault_limit = Some(LimitKind::DriverInputStale);
+            self.limit_hits[LimitKind::DriverInputStale.code() as usize] += 1;
+            self.transition(
+                now_ns,
+                WatchdogState::Fault,
+                TransitionReason::StaleDriverInput,
+            );
         }
     }
 

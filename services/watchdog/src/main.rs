@@ -10,10 +10,10 @@ use efds_runtime::clock::monotonic_ns;
 use efds_runtime::heartbeat::HeartbeatSender;
 use efds_runtime::ports::SampleService;
 use efds_runtime::stats::LoopStats;
-use efds_watchdog::Watchdog;
+use efds_watchdog::{plc_state_from_status, Watchdog};
 use shared_types::{
     buttons, ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
-    PlcLinkState, PlcState, PlcStatus, StageId, WatchdogStatus,
+    PlcState, PlcStatus, StageId, WatchdogStatus,
 };
 
 /// The EFDS safety watchdog (started by the supervisor).
@@ -76,6 +76,7 @@ fn run() -> anyhow::Result<()> {
         }
         operator.clear_notifications()?;
         while let Some(input) = driver.receive()? {
+            watchdog.note_driver_input(input.header.t_publish_ns);
             if operator_command.is_none() {
                 operator_command = button_commands(last_buttons, input.buttons);
             }
@@ -83,25 +84,24 @@ fn run() -> anyhow::Result<()> {
         }
         driver.clear_notifications()?;
         if let Some(latest) = plc.receive_latest()? {
-            // Only a live link tells the PLC's state (before the first status datagram the
-            // state field is meaningless).
-            plc_state = if PlcLinkState::from_code(latest.link_state) == Some(PlcLinkState::Ok) {
-                PlcState::from_code(latest.plc_state)
-            } else {
-                None
-            };
+            // Only a live link tells the PLC's state; a lost or silent link is a PLC that
+            // does not follow (None only until plc-udp's first status sample).
+            plc_state = Some(plc_state_from_status(&latest));
         }
         plc.clear_notifications()?;
 
         let mut stepped = false;
         while let Some(command) = commands.receive()? {
             let started_ns = monotonic_ns();
-            let output = watchdog.step(
+            let mut output = watchdog.step(
                 started_ns,
                 operator_command.take(),
                 Some(&command),
                 plc_state,
             );
+            // The hop from the IK to the watchdog travels with the setpoint.
+            output.setpoint.header.t_input_publish_ns = command.header.t_publish_ns;
+            output.setpoint.header.t_input_receive_ns = started_ns;
             approved.publish(output.setpoint)?;
             let published_ns = status.publish(output.status)?;
             stats.record_loop(published_ns.saturating_sub(started_ns));

@@ -10,17 +10,24 @@
 //! - [`actuator`]: one actuator under its position loop (lag, speed and acceleration bound).
 //! - [`sim`]: the PLC's state machine and the judge; pure, clock-free, allocation-free
 //!   after construction.
+//! - [`impair`]: loss, corruption, duplication, reordering and delay of the link, and
+//!   malformed status datagrams, for fault-injection tests (`[plc_sim.impairments]`).
 //! - [`serve`]: the shell binding it to a UDP socket and a real 1 ms clock.
+//! - [`timing`]: when each datagram arrived (kernel stamps), its latency from the vehicle
+//!   tick and the period jitter of the stream, for the report and `latency-bench`.
 
 pub mod actuator;
+pub mod impair;
 pub mod serve;
 pub mod sim;
+pub mod timing;
 pub mod wire;
 
+pub use impair::{Impairer, ImpairmentCounts};
 pub use serve::{serve, ExitReason, ServeOutcome, ShellCounters};
 pub use sim::{
-    Disposition, PlcSim, SequenceError, SettingsError, SimReport, SimSettings, Violation,
-    ViolationKind, WireFormat,
+    Disposition, ParkCause, ParkingRecord, PlcSim, SequenceError, SettingsError, SimReport,
+    SimSettings, Violation, ViolationKind, WireFormat,
 };
 
 #[cfg(test)]

@@ -3,7 +3,8 @@
 //! Listens on `[plc].plc_address`, answers to `[plc].host_address`, in `[plc].format`;
 //! the rig from `[platform]`, the model and limits from `[plc_sim]`. Stops on SIGINT,
 //! SIGTERM or `--duration`, prints a summary and writes the JSON report (`--report`),
-//! also when it stops on an error.
+//! also when it stops on an error. SIGUSR1 restarts the arrival timing (latency and
+//! period jitter of the datagrams, `arrival_timing` in the report) from that moment.
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
@@ -49,6 +50,10 @@ struct Report {
     sim: efds_plc_sim::SimReport,
     #[serde(flatten)]
     shell: efds_plc_sim::ShellCounters,
+    /// What `[plc_sim.impairments]` did to the link.
+    impairments: efds_plc_sim::ImpairmentCounts,
+    /// Arrival latency and period jitter of the setpoint stream.
+    arrival_timing: efds_plc_sim::timing::ArrivalReport,
 }
 
 fn main() -> ExitCode {
@@ -118,6 +123,7 @@ fn run(cli: &Cli) -> anyhow::Result<(serde_json::Value, bool)> {
     let mut sim = PlcSim::new(settings).context("cannot set up the simulator")?;
 
     let stop = Arc::new(AtomicBool::new(false));
+    efds_plc_sim::timing::reset_on_sigusr1().context("cannot handle SIGUSR1")?;
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .with_context(|| format!("cannot handle signal {signal}"))?;
@@ -141,6 +147,8 @@ fn run(cli: &Cli) -> anyhow::Result<(serde_json::Value, bool)> {
                 receive_errors: 0,
                 late_steps: 0,
             },
+            impairments: efds_plc_sim::ImpairmentCounts::default(),
+            arrivals: Default::default(),
         },
     };
     let ok = !matches!(outcome.exit, ExitReason::Error(_));
@@ -150,6 +158,8 @@ fn run(cli: &Cli) -> anyhow::Result<(serde_json::Value, bool)> {
         reply_to: reply_to.to_string(),
         sim: sim.report(),
         shell: outcome.counters,
+        impairments: outcome.impairments,
+        arrival_timing: outcome.arrivals,
     };
     print_summary(&report);
     if let ExitReason::Error(message) = &outcome.exit {

@@ -16,7 +16,9 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+use crate::impair::{Impairer, ImpairmentCounts};
 use crate::sim::{PlcSim, STEP_NS};
+use crate::timing::{self, ArrivalReport, ArrivalTiming};
 use crate::wire::STATUS_LEN;
 
 /// Largest datagram read; anything longer is truncated to this and counted as a size
@@ -69,6 +71,10 @@ pub struct ServeOutcome {
     pub exit: ExitReason,
     /// The shell's counters.
     pub counters: ShellCounters,
+    /// What the link impairments did (all zero without `[plc_sim.impairments]`).
+    pub impairments: ImpairmentCounts,
+    /// When the datagrams arrived: latency from their tick, period jitter.
+    pub arrivals: ArrivalReport,
 }
 
 /// Run `sim` on `socket` until `stop` is set, `duration` has passed, or the socket
@@ -92,11 +98,32 @@ pub fn serve(
     };
     let mut receive_buffer = [0_u8; RECEIVE_BUFFER_LEN];
     let mut status_buffer = [0_u8; STATUS_LEN];
+    // The link between host and PLC, perfect unless `[plc_sim.impairments]` says otherwise.
+    let mut impairer = Impairer::new(&sim.settings().params.impairments);
+    let mut garbage_buffer = [0_u8; STATUS_LEN];
+    let mut steps = 0_u64;
     if let Err(err) = socket.set_nonblocking(true) {
         return ServeOutcome {
             exit: ExitReason::Error(format!("cannot make the socket non-blocking: {err}")),
             counters,
+            impairments: impairer.counts(),
+            arrivals: ArrivalReport::default(),
         };
+    }
+    // Arrival times from the kernel's stamps (the loop reads only at step boundaries).
+    let mut arrivals = match ArrivalTiming::new(sim.settings().nominal_period_ns) {
+        Ok(arrivals) => arrivals,
+        Err(err) => {
+            return ServeOutcome {
+                exit: ExitReason::Error(format!("cannot allocate the arrival histograms: {err}")),
+                counters,
+                impairments: impairer.counts(),
+                arrivals: ArrivalReport::default(),
+            }
+        }
+    };
+    if !timing::enable_kernel_timestamps(socket) {
+        eprintln!("plc-sim: the kernel refused SO_TIMESTAMPNS: arrival times are read times (up to 1 ms late)");
     }
     let exit = 'run: loop {
         if stop.load(Ordering::Relaxed) {
@@ -112,10 +139,13 @@ pub fn serve(
         }
         // Bounded, so that a flood cannot starve the clock; the rest waits a step.
         for _ in 0..MAX_DATAGRAMS_PER_STEP {
-            match socket.recv_from(&mut receive_buffer) {
-                Ok((len, _from)) => {
-                    let datagram = receive_buffer.get(..len).unwrap_or(&receive_buffer);
-                    sim.on_datagram(datagram);
+            match timing::receive(socket, &mut receive_buffer) {
+                Ok(arrival) => {
+                    let datagram = receive_buffer.get(..arrival.len).unwrap_or(&receive_buffer);
+                    arrivals.record(datagram, &arrival);
+                    impairer.on_receive(steps, datagram, |d| {
+                        sim.on_datagram(d);
+                    });
                 }
                 Err(err) => match err.kind() {
                     ErrorKind::WouldBlock | ErrorKind::TimedOut => break,
@@ -131,18 +161,39 @@ pub fn serve(
             if now.duration_since(next_step) >= step {
                 counters.late_steps += 1;
             }
-            if sim.step() {
+            impairer.release(steps, |d| {
+                sim.on_datagram(d);
+            });
+            steps += 1;
+            if sim.step() && impairer.pass_status(steps) {
                 sim.encode_status(&mut status_buffer);
                 match socket.send_to(&status_buffer, reply_to) {
                     Ok(_) => counters.status_sent += 1,
                     Err(_) => counters.status_send_errors += 1,
                 }
             }
+            if impairer.garbage_due(steps) {
+                sim.encode_status(&mut status_buffer);
+                if let Some(len) =
+                    impairer.garbage_status(steps, &status_buffer, &mut garbage_buffer)
+                {
+                    let garbage = garbage_buffer.get(..len).unwrap_or(&garbage_buffer);
+                    // Counted by the impairer; a refused send is the shell's usual error.
+                    if socket.send_to(garbage, reply_to).is_err() {
+                        counters.status_send_errors += 1;
+                    }
+                }
+            }
             next_step += step;
         }
     };
     counters.wall_time_s = start.elapsed().as_secs_f64();
-    ServeOutcome { exit, counters }
+    ServeOutcome {
+        exit,
+        counters,
+        impairments: impairer.counts(),
+        arrivals: arrivals.report(),
+    }
 }
 
 #[cfg(test)]

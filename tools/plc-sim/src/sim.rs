@@ -351,6 +351,37 @@ pub struct PlcSim {
     history: History,
     counters: Counters,
     first_violations: Vec<Violation>,
+    last_parking: Option<ParkingRecord>,
+}
+
+/// Why the PLC started to park.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ParkCause {
+    /// A datagram with mode park.
+    ParkCommand,
+    /// No accepted datagram for the comm timeout while active.
+    CommTimeout,
+}
+
+/// The last parking, for the report: how far and how fast the actuators were when it
+/// began, how long after the last accepted datagram, and when they were parked, so that
+/// a test can hold the time to park against the bound its limits allow.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ParkingRecord {
+    /// Why it parked.
+    pub cause: ParkCause,
+    /// Simulation time at which parking began, s.
+    pub started_s: f64,
+    /// Simulation time of the last accepted datagram before that, s.
+    pub last_accepted_before_s: f64,
+    /// The largest distance of an actuator from the middle when parking began, m.
+    pub start_offset_m: f64,
+    /// The largest actuator speed when parking began, m/s.
+    pub start_speed_m_s: f64,
+    /// Simulation time at which every actuator was within the parked tolerance, s
+    /// (None: not parked yet).
+    pub parked_s: Option<f64>,
 }
 
 impl PlcSim {
@@ -414,7 +445,18 @@ impl PlcSim {
             fault_bits: 0,
             counters: Counters::default(),
             first_violations: Vec::with_capacity(FIRST_VIOLATIONS_KEPT),
+            last_parking: None,
         })
+    }
+
+    /// The settings it runs with.
+    pub fn settings(&self) -> &SimSettings {
+        &self.settings
+    }
+
+    /// The last parking, if any.
+    pub fn last_parking(&self) -> Option<ParkingRecord> {
+        self.last_parking
     }
 
     /// The current state.
@@ -501,7 +543,7 @@ impl PlcSim {
         {
             self.counters.comm_timeouts += 1;
             self.fault_bits |= fault_bits::COMM_TIMEOUT;
-            self.start_parking();
+            self.start_parking(ParkCause::CommTimeout);
         }
         let n = self.settings.actuator_count;
         let params = &self.settings.params;
@@ -523,6 +565,10 @@ impl PlcSim {
                     .take(n)
                     .all(|a| (a.stroke_m - self.middle_m).abs() <= tolerance_m);
                 if self.state == State::Parking && at_middle {
+                    let parked_s = self.sim_time_s();
+                    if let Some(record) = self.last_parking.as_mut() {
+                        record.parked_s = Some(parked_s);
+                    }
                     self.set_state(State::Parked);
                 }
             }
@@ -660,8 +706,8 @@ impl PlcSim {
                 Disposition::Accepted
             }
             Mode::Park => {
-                if self.state != State::Parked {
-                    self.start_parking();
+                if !matches!(self.state, State::Parked | State::Parking) {
+                    self.start_parking(ParkCause::ParkCommand);
                 }
                 Disposition::Accepted
             }
@@ -888,7 +934,26 @@ impl PlcSim {
         }
     }
 
-    fn start_parking(&mut self) {
+    fn start_parking(&mut self, cause: ParkCause) {
+        let n = self.settings.actuator_count;
+        let middle_m = self.middle_m;
+        let (start_offset_m, start_speed_m_s) = self.actuators.iter().take(n).fold(
+            (0.0_f64, 0.0_f64),
+            |(offset_m, speed_m_s), actuator| {
+                (
+                    offset_m.max((actuator.stroke_m - middle_m).abs()),
+                    speed_m_s.max(actuator.velocity_m_s.abs()),
+                )
+            },
+        );
+        self.last_parking = Some(ParkingRecord {
+            cause,
+            started_s: self.sim_time_s(),
+            last_accepted_before_s: self.last_accepted_step as f64 * STEP_NS as f64 * 1e-9,
+            start_offset_m,
+            start_speed_m_s,
+            parked_s: None,
+        });
         self.history.clear();
         self.holding = false;
         self.set_state(State::Parking);
@@ -962,6 +1027,7 @@ impl PlcSim {
             refused_after_timeout: counters.refused_after_timeout,
             mode_changes: counters.mode_changes,
             state_changes: counters.state_changes,
+            last_parking: self.last_parking,
         }
     }
 }
@@ -1027,6 +1093,8 @@ pub struct SimReport {
     pub mode_changes: u64,
     /// Changes of the PLC's state.
     pub state_changes: u64,
+    /// The last parking (None: it never parked).
+    pub last_parking: Option<ParkingRecord>,
 }
 
 #[cfg(test)]
@@ -1299,6 +1367,37 @@ mod tests {
         for units in &fields.stroke_units[..3] {
             assert!((units - MIDDLE_UNITS).abs() <= 10, "{units}");
         }
+    }
+
+    #[test]
+    fn the_last_parking_is_recorded_with_its_cause_and_timing() {
+        let mut sim = sim();
+        // A 0.05 m/s ramp to 10 mm above the middle, then held there until settled.
+        let next = stream(&mut sim, 1, 200, |k| MIDDLE_UNITS + 5 * k as i32);
+        stream(&mut sim, next, 200, |_| MIDDLE_UNITS + 1_000);
+        assert!((sim.stroke_m(0) - 0.185).abs() < 1e-6);
+        while sim.state() != State::Parked {
+            sim.step();
+            assert!(sim.sim_time_s() < 5.0, "never parked");
+        }
+        let record = sim.last_parking().unwrap();
+        assert_eq!(record.cause, ParkCause::CommTimeout);
+        // Parks exactly the comm timeout (100 ms) after the last accepted datagram.
+        let reaction_s = record.started_s - record.last_accepted_before_s;
+        assert!((reaction_s - 0.100).abs() < 1e-9, "{reaction_s}");
+        assert!((record.start_offset_m - 0.010).abs() < 1e-6);
+        // 9 mm at the parking speed (0.18 s) until the lag takes over at v·τ = 1 mm, then
+        // the lag from 1 mm to the 0.1 mm tolerance: τ·ln 10 = 46 ms; ≈ 0.226 s.
+        let park_s = record.parked_s.unwrap() - record.started_s;
+        let expected_s = 0.009 / 0.05 + 0.02 * 10_f64.ln();
+        assert!(
+            (park_s - expected_s).abs() < 0.005,
+            "{park_s} vs {expected_s}"
+        );
+        assert_eq!(sim.report().last_parking, Some(record));
+        // A park command while parked (the host acknowledging) starts no new parking.
+        sim.on_datagram(&of_mode(Mode::Park, 500));
+        assert_eq!(sim.last_parking(), Some(record));
     }
 
     #[test]

@@ -1,0 +1,203 @@
+//! `fault-publisher`: a buggy upstream for fault-injection tests. It opens one of the
+//! model outputs (vehicle motion, platform pose, actuator command) as an extra publisher
+//! (those services admit two) and sends corrupted copies of the real stream's latest
+//! sample: NaN, ±infinity, a huge step, values out of range, stale origin times, ticks
+//! going backwards. With the real publisher stopped (SIGSTOP by the test) it replaces it,
+//! one sample per millisecond. Prints one JSON line with what it sent.
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{bail, Context};
+use clap::{Parser, ValueEnum};
+use efds_runtime::clock::monotonic_ns;
+use efds_runtime::ports::{create_node, quiet_iceoryx2_logging, SampleService};
+use serde_json::json;
+use shared_types::{ActuatorCommand, Carried, PlatformPose, SampleHeader, VehicleMotion};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Target {
+    VehicleMotion,
+    PlatformPose,
+    ActuatorCommand,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Fault {
+    Nan,
+    Inf,
+    NegInf,
+    HugeStep,
+    OutOfRange,
+    Stale,
+    Backwards,
+}
+
+/// Send corrupted samples on a model output service.
+#[derive(Debug, Parser)]
+#[command(name = "fault-publisher")]
+struct Args {
+    /// The pipeline's config file (its service prefix).
+    #[arg(long, value_name = "FILE")]
+    config: Option<std::path::PathBuf>,
+    /// The service to publish on.
+    #[arg(long, value_enum)]
+    service: Target,
+    /// What to corrupt.
+    #[arg(long, value_enum)]
+    fault: Fault,
+    /// How many samples, one per millisecond.
+    #[arg(long, default_value_t = 1)]
+    count: u32,
+    /// Replace the real publisher: SIGSTOP this process (the real upstream) right
+    /// before the first sample and SIGCONT it after the last.
+    #[arg(long, value_name = "PID")]
+    stop_pid: Option<i32>,
+}
+
+fn send_signal(pid: i32, signal: i32) -> anyhow::Result<()> {
+    // SAFETY: kill has no memory effects; the pid is the test's child process.
+    if unsafe { libc::kill(pid, signal) } != 0 {
+        bail!(
+            "cannot signal pid {pid}: {}",
+            std::io::Error::last_os_error()
+        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("fault-publisher: error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// How far back a stale sample's origin is, ns (ten times the default freshness limit).
+const STALE_BY_NS: u64 = 100_000_000;
+/// How many ticks a backwards sample goes back.
+const BACKWARDS_TICKS: u64 = 50;
+
+fn run() -> anyhow::Result<()> {
+    let args = Args::parse();
+    if args.count == 0 || args.count > 10_000 {
+        bail!("--count {}: expected 1 to 10000 samples", args.count);
+    }
+    let config = efds_runtime::cli::load_config(args.config.as_deref(), None)?;
+    quiet_iceoryx2_logging();
+    let stroke_max_m = config.platform.stroke_max_m;
+    match args.service {
+        Target::ActuatorCommand => inject::<ActuatorCommand>(&config, &args, |c, fault| {
+            match fault {
+                Fault::Nan => c.stroke_m[0] = f64::NAN,
+                Fault::Inf => c.stroke_velocity_m_s[1] = f64::INFINITY,
+                Fault::NegInf => c.stroke_m[2] = f64::NEG_INFINITY,
+                // 100 mm toward the middle's far side: inside the range, a jump.
+                Fault::HugeStep => {
+                    let middle = 0.5 * stroke_max_m;
+                    c.stroke_m[0] += if c.stroke_m[0] > middle { -0.1 } else { 0.1 };
+                }
+                Fault::OutOfRange => c.stroke_m[1] = stroke_max_m + 0.01,
+                Fault::Stale | Fault::Backwards => {}
+            }
+        }),
+        Target::PlatformPose => inject::<PlatformPose>(&config, &args, |p, fault| match fault {
+            Fault::Nan => p.pose.roll_rad = f64::NAN,
+            Fault::Inf => p.pose.heave_m = f64::INFINITY,
+            Fault::NegInf => p.rate.pitch_rad_s = f64::NEG_INFINITY,
+            // A 5° roll step: reachable, within the tilt limit, a jump of the strokes.
+            Fault::HugeStep => p.pose.roll_rad += 5.0_f64.to_radians().copysign(-p.pose.roll_rad),
+            // 20° roll: beyond the rig's ±7° and its stroke.
+            Fault::OutOfRange => p.pose.roll_rad = 20.0_f64.to_radians(),
+            Fault::Stale | Fault::Backwards => {}
+        }),
+        Target::VehicleMotion => inject::<VehicleMotion>(&config, &args, |m, fault| match fault {
+            Fault::Nan => m.specific_force_head_m_s2[0] = f64::NAN,
+            Fault::Inf => m.angular_velocity_rad_s[0] = f64::INFINITY,
+            Fault::NegInf => m.specific_force_head_m_s2[1] = f64::NEG_INFINITY,
+            Fault::HugeStep => m.specific_force_head_m_s2[0] += 50.0,
+            Fault::OutOfRange => m.specific_force_head_m_s2[1] = 1.0e6,
+            Fault::Stale | Fault::Backwards => {}
+        }),
+    }
+}
+
+fn inject<S: Carried>(
+    config: &efds_config::Config,
+    args: &Args,
+    corrupt: impl Fn(&mut S, Fault),
+) -> anyhow::Result<()> {
+    let node = create_node(&format!("fault-publisher-{}", std::process::id()))?;
+    let prefix = config.pipeline.service_prefix.as_str();
+    let service = SampleService::<S>::open_or_create(&node, prefix)?;
+    let subscriber = service.subscriber()?;
+    let mut publisher = service
+        .publisher()
+        .context("cannot publish as an extra upstream (the service admits two publishers)")?;
+    // The real stream's latest sample is the template (history 1 gives it at once, even
+    // when the real publisher is stopped).
+    let mut template = None;
+    for _ in 0..2000 {
+        if let Some(sample) = subscriber.receive_latest()? {
+            template = Some(sample);
+            break;
+        }
+        subscriber.wait(Duration::from_millis(1))?;
+    }
+    let Some(mut template) = template else {
+        bail!("no sample on the service within 2 s: is the pipeline running?");
+    };
+    let template_tick = template.header().tick;
+    let mut last_tick = template_tick;
+    if let Some(pid) = args.stop_pid {
+        send_signal(pid, libc::SIGSTOP)?;
+    }
+    let t_first_ns = monotonic_ns();
+    // Our own samples come back on the subscriber: recognised by (tick, origin).
+    let mut sent = [(0u64, 0u64); 8];
+    for k in 0..args.count as usize {
+        while let Some(sample) = subscriber.receive()? {
+            let key = (sample.header().tick, sample.header().t_origin_ns);
+            // The real stream still runs: follow it with pristine samples.
+            if !sent.contains(&key) && sample.header().tick >= template.header().tick {
+                template = sample;
+                last_tick = last_tick.max(key.0);
+            }
+        }
+        let mut sample = template;
+        corrupt(&mut sample, args.fault);
+        let now_ns = monotonic_ns();
+        let tick = last_tick + 1;
+        let (tick, origin_ns) = match args.fault {
+            Fault::Stale => (tick, now_ns.saturating_sub(STALE_BY_NS)),
+            Fault::Backwards => (template_tick.saturating_sub(BACKWARDS_TICKS), now_ns),
+            _ => (tick, now_ns),
+        };
+        *sample.header_mut() = SampleHeader::for_sample::<S>(tick, origin_ns);
+        sent[k % sent.len()] = (tick, origin_ns);
+        publisher.publish(sample)?;
+        last_tick = last_tick.max(tick);
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let t_last_ns = monotonic_ns();
+    if let Some(pid) = args.stop_pid {
+        send_signal(pid, libc::SIGCONT)?;
+    }
+    println!(
+        "{}",
+        json!({
+            "service": S::SERVICE.name,
+            "fault": format!("{:?}", args.fault),
+            "sent": args.count,
+            "template_tick": template_tick,
+            "t_first_ns": t_first_ns,
+            "t_last_ns": t_last_ns,
+        })
+    );
+    // Linger so that the last sample is taken while this publisher exists.
+    std::thread::sleep(Duration::from_millis(100));
+    Ok(())
+}

@@ -1,0 +1,372 @@
+//! Fault injection into the model processes (vehicle, mca, ik) over real processes:
+//! supervisor + pipeline + plc-sim, each drive with its own prefix and ports.
+//!
+//! Every case asserts: zero violations at plc-sim over the whole drive, the watchdog's
+//! state and fault kind, parked at the middle (the PLC's own report of its strokes)
+//! within the time the watchdog's speed/acceleration/jerk limits allow from where the
+//! path was at the fault ([`park_time_bound_s`], margin [`PARK_MARGIN_S`]), and the
+//! fault in the supervisor's JSON report. Each case prints a `matrix:` line with its
+//! real numbers. Several cases share one drive, each answered by a fault, an operator
+//! reset and an operator start (`efds-operator`).
+
+use std::time::Duration;
+
+use efds_system_tests::{
+    child_pid, drive_slot, finish_watch, monotonic_ns, park_time_bound_s, read_json, signal,
+    TestRig, PARK_MARGIN_S,
+};
+use serde_json::Value;
+
+/// A short soft start keeps the drives short.
+const EXTRA: &str = "[watchdog]\nsoft_start_s = 1.0\n";
+
+/// Scheduling allowance on top of the watchdog's own detection time, s (a loaded
+/// two-core machine; the supervisor polls every 20 ms).
+const DETECT_MARGIN_S: f64 = 0.2;
+
+/// The checks on one case's watch; returns the watch for the matrix line.
+fn check_case(
+    rig: &TestRig,
+    case: &str,
+    watch: &Value,
+    t_inject_ns: u64,
+    expected_states: &[&str],
+    expected_kinds: &[&str],
+    detect_limit_s: f64,
+) {
+    let config = rig.load_config();
+    let fault = &watch["fault"];
+    let state = fault["state"].as_str().unwrap_or("?");
+    assert!(
+        expected_states.contains(&state),
+        "{case}: watchdog went to {state}, expected {expected_states:?}: {watch}"
+    );
+    if state == "fault" {
+        let kind = fault["fault_limit"].as_str().unwrap_or("-");
+        assert!(
+            expected_kinds.contains(&kind),
+            "{case}: fault kind {kind}, expected {expected_kinds:?}: {watch}"
+        );
+    }
+    let t_fault_ns = watch["t_fault_ns"].as_u64().unwrap_or(0);
+    let detect_s = t_fault_ns.saturating_sub(t_inject_ns) as f64 * 1e-9;
+    assert!(
+        t_fault_ns >= t_inject_ns && detect_s <= detect_limit_s + DETECT_MARGIN_S,
+        "{case}: fault {detect_s} s after the injection (limit {detect_limit_s} s + {DETECT_MARGIN_S} s): {watch}"
+    );
+    let distance_m = watch["distance_at_fault_m"].as_f64().unwrap_or(f64::NAN);
+    let speed_m_s = watch["speed_at_fault_m_s"].as_f64().unwrap_or(f64::NAN);
+    let park_s = watch["time_to_park_s"].as_f64().unwrap_or(f64::NAN);
+    // The bound is in the watchdog path's time: without upstream commands the watchdog
+    // steps on its own ~1 ms wait, which on this machine comes every few ms, and its path
+    // advances at most two periods per step, so its parking can take longer in wall time.
+    let path_s = watch["path_time_to_park_s"].as_f64().unwrap_or(f64::NAN);
+    let bound_s = park_time_bound_s(&config, distance_m, speed_m_s);
+    assert!(
+        path_s <= bound_s && path_s <= park_s + 0.05,
+        "{case}: parked in {path_s} s of path time ({park_s} s wall) from {distance_m} m at {speed_m_s} m/s; bound {bound_s} s: {watch}"
+    );
+    let strokes = watch["plc_parked"]["actual_stroke_m"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    let middle = config.platform.stroke_middle_m();
+    for s in strokes.iter().take(3) {
+        let s = s.as_f64().unwrap_or(f64::NAN);
+        assert!((s - middle).abs() <= 1e-4, "{case}: PLC stroke {s}");
+    }
+    eprintln!(
+        "matrix: {case} | watchdog {state} ({}, kind {}) | detected {:.1} ms | from {:.1} mm at {:.3} m/s | parked in {:.3} s path time, {:.3} s wall (bound {:.3} s incl. {PARK_MARGIN_S} s margin)",
+        fault["reason"].as_str().unwrap_or("?"),
+        fault["fault_limit"].as_str().unwrap_or("-"),
+        detect_s * 1e3,
+        distance_m * 1e3,
+        speed_m_s,
+        path_s,
+        park_s,
+        bound_s
+    );
+}
+
+/// The checks on the supervisor's report every drive shares.
+fn check_report(case: &str, report: &Value) {
+    let plc = &report["plc"];
+    assert_eq!(plc["violations"].as_u64(), Some(0), "{case}: {plc}");
+    assert_eq!(plc["final_state"], "parked", "{case}: {plc}");
+    for stroke in plc["final_strokes_m"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default()
+    {
+        let stroke = stroke.as_f64().unwrap_or(f64::NAN);
+        assert!(
+            (stroke - 0.175).abs() < 1e-4,
+            "{case}: final stroke {stroke}"
+        );
+    }
+    assert_eq!(report["parked"], true, "{case}");
+    eprintln!(
+        "matrix: {case} | drive: plc-sim {} datagrams, {} violations | watchdog final {} ({}, kind {}) | faults {} | stop: {}",
+        plc["datagrams_received"],
+        plc["violations"],
+        report["watchdog"]["final_state"],
+        report["watchdog"]["last_transition_reason"],
+        report["watchdog"]["fault_limit"],
+        nonzero(&report["watchdog"]["faults"]),
+        report["stop_reason"]
+    );
+}
+
+fn nonzero(counts: &Value) -> String {
+    counts
+        .as_object()
+        .map(|m| {
+            m.iter()
+                .filter(|(_, v)| v.as_u64().unwrap_or(0) > 0)
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .unwrap_or_default()
+}
+
+fn report_arg(rig: &TestRig) -> String {
+    rig.path("report.json").to_string_lossy().into_owned()
+}
+
+fn sigkill_parks(process: &str) {
+    let _slot = drive_slot();
+    let rig = TestRig::new(&format!("kill-{process}"), EXTRA);
+    let config = rig.load_config();
+    let report_path = report_arg(&rig);
+    let supervisor =
+        rig.spawn_supervisor(&["--duration", "60", "--quiet", "--report", &report_path]);
+    let pid = child_pid(supervisor.id(), process, Duration::from_secs(20)).expect("started");
+    rig.operator_until("start", "active", 20.0);
+    let watch = rig.spawn_watch(15.0);
+    std::thread::sleep(Duration::from_millis(300));
+    let t_inject_ns = monotonic_ns();
+    signal(pid, "KILL");
+    let watch = finish_watch(watch);
+    let output = supervisor.wait_with_output().expect("supervisor ends");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(
+        output.status.code(),
+        Some(1),
+        "a dead process fails the run\n{stderr}"
+    );
+    // The supervisor sees the death within its 20 ms poll and orders park; if the
+    // watchdog's 50 ms freshness limit passes first, it faults on the stale input.
+    check_case(
+        &rig,
+        &format!("SIGKILL {process}"),
+        &watch,
+        t_inject_ns,
+        &["parking", "fault"],
+        &["stale"],
+        config.watchdog.park_after_stale_ms * 1e-3,
+    );
+    let report = read_json(std::path::Path::new(&report_path));
+    let reason = report["stop_reason"].as_str().unwrap_or_default();
+    assert!(
+        reason.contains(process) && reason.contains("signal 9"),
+        "{reason}"
+    );
+    let processes = report["processes"].as_array().cloned().unwrap_or_default();
+    let entry = processes
+        .iter()
+        .find(|p| p["name"] == process)
+        .expect("in report");
+    assert_eq!(entry["exit"], "signal 9");
+    check_report(&format!("SIGKILL {process}"), &report);
+}
+
+#[test]
+fn sigkill_of_the_vehicle_parks_without_a_violation() {
+    sigkill_parks("vehicle");
+}
+
+#[test]
+fn sigkill_of_the_mca_parks_without_a_violation() {
+    sigkill_parks("mca");
+}
+
+#[test]
+fn sigkill_of_the_ik_parks_without_a_violation() {
+    sigkill_parks("ik");
+}
+
+/// Answer a latched fault: reset (to parked at the middle), start (soft start to active).
+fn reset_and_start(rig: &TestRig) {
+    rig.operator_until("reset", "parked", 10.0);
+    rig.operator_until("start", "active", 15.0);
+}
+
+#[test]
+fn sigstop_longer_than_the_stale_limit_faults_parks_and_recovers_on_operator_commands() {
+    let _slot = drive_slot();
+    let rig = TestRig::new("stop", EXTRA);
+    let config = rig.load_config();
+    let report_path = report_arg(&rig);
+    let mut supervisor =
+        rig.spawn_supervisor(&["--duration", "120", "--quiet", "--report", &report_path]);
+    // 300 ms: six times the 50 ms freshness limit, well below the 1 s heartbeat timeout.
+    let stopped_for = Duration::from_millis(300);
+    for process in ["vehicle", "mca", "ik"] {
+        let pid = child_pid(supervisor.id(), process, Duration::from_secs(20)).expect("started");
+        rig.operator_until("start", "active", 20.0);
+        let watch = rig.spawn_watch(15.0);
+        std::thread::sleep(Duration::from_millis(300));
+        let t_inject_ns = monotonic_ns();
+        signal(pid, "STOP");
+        std::thread::sleep(stopped_for);
+        signal(pid, "CONT");
+        let watch = finish_watch(watch);
+        check_case(
+            &rig,
+            &format!("SIGSTOP {process} 300 ms"),
+            &watch,
+            t_inject_ns,
+            &["fault"],
+            &["stale"],
+            config.watchdog.park_after_stale_ms * 1e-3,
+        );
+        assert_eq!(watch["fault"]["reason"], "stale-input", "{watch}");
+        // Latched: still in fault although the process runs again.
+        let status = rig.operator(&["status"]);
+        let status: Value = serde_json::from_slice(&status.stdout).unwrap_or(Value::Null);
+        assert_eq!(status["watchdog"]["state"], "fault", "{status}");
+        reset_and_start(&rig);
+    }
+    signal(supervisor.id(), "TERM");
+    let status = supervisor.wait().expect("supervisor ends");
+    let report = read_json(std::path::Path::new(&report_path));
+    assert!(
+        status.success(),
+        "an ordered stop after recovery is clean: {report}"
+    );
+    assert!(
+        report["watchdog"]["faults"]["stale"].as_u64().unwrap_or(0) >= 3,
+        "{}",
+        report["watchdog"]
+    );
+    check_report("SIGSTOP vehicle, mca, ik", &report);
+}
+
+/// One buggy-upstream drive: each gross corruption is answered by a fault of the
+/// expected kind and a reset + start; the mild ones (stale, backwards) are refused and
+/// counted while the real stream keeps the platform active.
+fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str], u32)]) {
+    let _slot = drive_slot();
+    let rig = TestRig::new(&format!("bug-{service}"), EXTRA);
+    let config = rig.load_config();
+    let report_path = report_arg(&rig);
+    let mut supervisor =
+        rig.spawn_supervisor(&["--duration", "180", "--quiet", "--report", &report_path]);
+    let replaced =
+        replace.map(|p| child_pid(supervisor.id(), p, Duration::from_secs(20)).expect("started"));
+    for (fault, kinds, count) in gross {
+        let count = *count;
+        rig.operator_until("start", "active", 20.0);
+        let watch = rig.spawn_watch(15.0);
+        std::thread::sleep(Duration::from_millis(200));
+        let sent = rig.fault_publisher(service, fault, count, replaced);
+        let t_inject_ns = sent["t_first_ns"].as_u64().unwrap_or(0);
+        let watch = finish_watch(watch);
+        // Gross breaches fault at the first bad command; mild ones that persist after
+        // `persistent_breach_commands` commands (1 ms each).
+        let persistent_s = f64::from(config.watchdog.persistent_breach_commands) * 1e-3;
+        check_case(
+            &rig,
+            &format!(
+                "{service} {}: {fault} x{count}",
+                if replace.is_some() {
+                    "replaced"
+                } else {
+                    "extra publisher"
+                }
+            ),
+            &watch,
+            t_inject_ns,
+            &["fault"],
+            kinds,
+            persistent_s,
+        );
+        assert_eq!(watch["fault"]["reason"], "limit-fault", "{watch}");
+        reset_and_start(&rig);
+    }
+    if replace.is_none() {
+        rig.operator_until("start", "active", 20.0);
+        {
+            let (fault, kind) = ("backwards", "sequence");
+            let before = rig.operator(&["status"]);
+            let before: Value = serde_json::from_slice(&before.stdout).unwrap_or(Value::Null);
+            rig.fault_publisher(service, fault, 20, None);
+            std::thread::sleep(Duration::from_millis(100));
+            let after = rig.operator(&["status"]);
+            let after: Value = serde_json::from_slice(&after.stdout).unwrap_or(Value::Null);
+            let hits = |v: &Value| v["watchdog"]["limit_hits"][kind].as_u64().unwrap_or(0);
+            let refused = hits(&after) - hits(&before);
+            assert!(
+                refused >= 20,
+                "{fault}: {refused} refused\n{before}\n{after}"
+            );
+            assert_eq!(after["watchdog"]["state"], "active", "{fault}: {after}");
+            eprintln!(
+                "matrix: {service} extra publisher: {fault} x20 | refused and counted as {kind}: +{refused} | watchdog stays active"
+            );
+        }
+    }
+    signal(supervisor.id(), "TERM");
+    let status = supervisor.wait().expect("supervisor ends");
+    let report = read_json(std::path::Path::new(&report_path));
+    assert!(
+        status.success(),
+        "an ordered stop after recovery is clean: {report}"
+    );
+    for (_, kinds, _) in gross {
+        assert!(
+            report["watchdog"]["faults"][kinds[0]].as_u64().unwrap_or(0) >= 1,
+            "{kinds:?}: {}",
+            report["watchdog"]
+        );
+    }
+    check_report(&format!("buggy {service}"), &report);
+}
+
+#[test]
+fn a_buggy_extra_publisher_of_actuator_commands_never_reaches_the_plc() {
+    buggy_upstream(
+        "actuator-command",
+        None,
+        &[
+            ("nan", &["not-finite"], 1),
+            ("inf", &["not-finite"], 1),
+            ("neg-inf", &["not-finite"], 1),
+            ("huge-step", &["spike"], 1),
+            ("out-of-range", &["stroke"], 1),
+            // Stale samples one tick ahead of the real stream: each is refused as
+            // stale, and the real sample of the same tick after it as a repeat, so the
+            // real stream is starved too and the breach persists: a fault after
+            // `persistent_breach_commands`, of whichever kind completed the streak.
+            ("stale", &["stale", "sequence"], 40),
+        ],
+    );
+}
+
+#[test]
+fn a_buggy_pose_stream_replacing_the_mca_faults_through_the_ik() {
+    // The IK answers a non-finite or out-of-reach pose with `reachable = 0` (the last
+    // reachable strokes, zero rates): the watchdog faults on it, first kind unreachable.
+    buggy_upstream(
+        "platform-pose",
+        Some("mca"),
+        &[
+            ("nan", &["unreachable"], 40),
+            ("inf", &["unreachable"], 40),
+            ("neg-inf", &["unreachable"], 40),
+            ("huge-step", &["spike"], 40),
+            ("out-of-range", &["unreachable"], 40),
+        ],
+    );
+}

@@ -1,0 +1,332 @@
+//! `efds-operator`: the operator's commands to a running pipeline, and a watch of what
+//! the watchdog and the PLC do.
+//!
+//! - `start | park | reset | estop`: publish one [`OperatorCommand`] to the watchdog
+//!   (the same service the supervisor uses); with `--wait STATE`, wait until the
+//!   watchdog reports that state and print its status.
+//! - `status`: print the watchdog's and plc-udp's latest status as JSON.
+//! - `watch`: for fault-injection tests: from now on, record the first time the watchdog
+//!   leaves soft start/active (its state, reason and fault kind, and how far from the
+//!   middle and how fast the approved path was just before), then the time the PLC
+//!   reports parked with every actuator at the middle; print that as one JSON line.
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use clap::{Parser, Subcommand};
+use efds_config::Config;
+use efds_runtime::clock::monotonic_ns;
+use efds_runtime::ports::{
+    create_node, quiet_iceoryx2_logging, Ipc, Node, SampleService, SampleSubscriber,
+};
+use serde_json::{json, Value};
+use shared_types::{
+    ApprovedSetpoint, LimitKind, OperatorCommand, OperatorCommandKind, PlcLinkState, PlcState,
+    PlcStatus, SampleHeader, TransitionReason, WatchdogState, WatchdogStatus,
+};
+
+/// Operator commands and a safety watch for a running EFDS pipeline.
+#[derive(Debug, Parser)]
+#[command(name = "efds-operator", version)]
+struct Args {
+    /// The pipeline's config file (its service prefix and rig); default: built-in defaults.
+    #[arg(long, value_name = "FILE")]
+    config: Option<std::path::PathBuf>,
+    /// Override `[pipeline] service_prefix`.
+    #[arg(long, value_name = "PREFIX")]
+    prefix: Option<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Soft start from parked to the live command.
+    Start(Send),
+    /// Smooth return to the middle.
+    Park(Send),
+    /// Clear a latched fault or an e-stop (then parked, or parking first).
+    Reset(Send),
+    /// Drives off at once.
+    Estop(Send),
+    /// Print the latest watchdog and PLC-link status as JSON.
+    Status {
+        /// How long to wait for a status, s.
+        #[arg(long, default_value_t = 2.0)]
+        timeout: f64,
+    },
+    /// Watch for the watchdog leaving motion and the PLC parking at the middle.
+    Watch {
+        /// Give up after this long, s (exit status 1).
+        #[arg(long, default_value_t = 20.0)]
+        timeout: f64,
+        /// Distance from the middle within which an actuator counts as parked, m.
+        #[arg(long, default_value_t = 1e-4)]
+        tolerance_m: f64,
+    },
+}
+
+#[derive(Debug, clap::Args)]
+struct Send {
+    /// After sending, wait until the watchdog reports this state (parked, soft-start,
+    /// active, parking, fault, e-stop) and print its status.
+    #[arg(long, value_name = "STATE")]
+    wait: Option<String>,
+    /// How long `--wait` waits, s (exit status 1 when it passes).
+    #[arg(long, default_value_t = 10.0)]
+    timeout: f64,
+}
+
+fn main() -> ExitCode {
+    efds_runtime::cli::exit_code("efds-operator", run())
+}
+
+fn run() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let config = efds_runtime::cli::load_config(args.config.as_deref(), args.prefix.as_deref())?;
+    quiet_iceoryx2_logging();
+    let node = create_node(&format!("efds-operator-{}", std::process::id()))?;
+    let prefix = config.pipeline.service_prefix.as_str();
+    let (kind, send) = match &args.command {
+        Command::Start(send) => (OperatorCommandKind::Start, send),
+        Command::Park(send) => (OperatorCommandKind::Park, send),
+        Command::Reset(send) => (OperatorCommandKind::Reset, send),
+        Command::Estop(send) => (OperatorCommandKind::EStop, send),
+        Command::Status { timeout } => return status(&node, prefix, *timeout),
+        Command::Watch {
+            timeout,
+            tolerance_m,
+        } => return watch(&node, &config, *timeout, *tolerance_m),
+    };
+    let wanted = match &send.wait {
+        Some(text) => Some(parse_state(text)?),
+        None => None,
+    };
+    check_timeout(send.timeout)?;
+    let watchdog = SampleService::<WatchdogStatus>::open_or_create(&node, prefix)?.subscriber()?;
+    let mut operator =
+        SampleService::<OperatorCommand>::open_or_create(&node, prefix)?.publisher()?;
+    operator.publish(OperatorCommand {
+        header: SampleHeader::for_sample::<OperatorCommand>(0, monotonic_ns()),
+        command: kind.code(),
+        reserved: 0,
+    })?;
+    let Some(wanted) = wanted else {
+        // Stay a moment so that the watchdog surely takes the sample while this
+        // publisher still exists.
+        std::thread::sleep(Duration::from_millis(200));
+        return Ok(());
+    };
+    let deadline = Instant::now() + Duration::from_secs_f64(send.timeout);
+    let mut last = None;
+    loop {
+        watchdog.wait(Duration::from_millis(5))?;
+        if let Some(status) = watchdog.receive_latest()? {
+            last = Some(status);
+        }
+        if last.is_some_and(|s| WatchdogState::from_code(s.state) == Some(wanted)) {
+            println!("{}", watchdog_json(last.as_ref()));
+            return Ok(());
+        }
+        if Instant::now() >= deadline {
+            println!("{}", watchdog_json(last.as_ref()));
+            bail!(
+                "the watchdog did not reach {} within {} s",
+                wanted.as_str(),
+                send.timeout
+            );
+        }
+    }
+}
+
+fn check_timeout(timeout_s: f64) -> anyhow::Result<()> {
+    if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 3600.0) {
+        bail!("--timeout {timeout_s}: expected a number of seconds in (0, 3600]");
+    }
+    Ok(())
+}
+
+fn parse_state(text: &str) -> anyhow::Result<WatchdogState> {
+    (0..8)
+        .filter_map(WatchdogState::from_code)
+        .find(|s| s.as_str() == text)
+        .with_context(|| {
+            format!(
+                "--wait {text:?}: expected parked, soft-start, active, parking, fault or e-stop"
+            )
+        })
+}
+
+fn watchdog_json(status: Option<&WatchdogStatus>) -> Value {
+    let Some(w) = status else {
+        return Value::Null;
+    };
+    let hits: serde_json::Map<String, Value> = LimitKind::ALL
+        .iter()
+        .map(|k| {
+            (
+                k.as_str().to_string(),
+                json!(w.limit_hits[k.code() as usize]),
+            )
+        })
+        .collect();
+    json!({
+        "state": WatchdogState::from_code(w.state).map_or("?", WatchdogState::as_str),
+        "previous_state": WatchdogState::from_code(w.previous_state).map_or("?", WatchdogState::as_str),
+        "reason": TransitionReason::from_code(w.reason).map_or("?", TransitionReason::as_str),
+        "fault_limit": LimitKind::from_code(w.fault_limit).map(LimitKind::as_str),
+        "t_last_transition_ns": w.t_last_transition_ns,
+        "transitions": w.transitions,
+        "commands_received": w.commands_received,
+        "limit_hits": hits,
+    })
+}
+
+fn plc_json(status: Option<&PlcStatus>) -> Value {
+    let Some(p) = status else {
+        return Value::Null;
+    };
+    json!({
+        "plc_state": PlcState::from_code(p.plc_state).map_or("?", PlcState::as_str),
+        "link_state": PlcLinkState::from_code(p.link_state).map_or("?", PlcLinkState::as_str),
+        "actual_stroke_m": &p.actual_stroke_m[..],
+        "datagrams_sent": p.datagrams_sent,
+        "setpoints_rejected": p.setpoints_rejected,
+        "t_last_status_ns": p.t_last_status_ns,
+    })
+}
+
+fn status(node: &Node<Ipc>, prefix: &str, timeout_s: f64) -> anyhow::Result<()> {
+    check_timeout(timeout_s)?;
+    let watchdog = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.subscriber()?;
+    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.subscriber()?;
+    let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
+    let (mut w, mut p) = (None, None);
+    while Instant::now() < deadline && (w.is_none() || p.is_none()) {
+        watchdog.wait(Duration::from_millis(5))?;
+        w = watchdog.receive_latest()?.or(w);
+        p = plc.receive_latest()?.or(p);
+    }
+    println!(
+        "{}",
+        json!({ "watchdog": watchdog_json(w.as_ref()), "plc_link": plc_json(p.as_ref()) })
+    );
+    if w.is_none() {
+        bail!("no watchdog status within {timeout_s} s: is the pipeline running with this prefix?");
+    }
+    Ok(())
+}
+
+fn live(state: Option<WatchdogState>) -> bool {
+    matches!(
+        state,
+        Some(WatchdogState::SoftStart | WatchdogState::Active)
+    )
+}
+
+fn watch(
+    node: &Node<Ipc>,
+    config: &Config,
+    timeout_s: f64,
+    tolerance_m: f64,
+) -> anyhow::Result<()> {
+    check_timeout(timeout_s)?;
+    if !(tolerance_m.is_finite() && tolerance_m > 0.0 && tolerance_m < 0.1) {
+        bail!("--tolerance-m {tolerance_m}: expected a distance in (0, 0.1) m");
+    }
+    let prefix = config.pipeline.service_prefix.as_str();
+    let middle_m = config.platform.stroke_middle_m();
+    let n = config.platform.actuator_count();
+    let watchdog: SampleSubscriber<WatchdogStatus> =
+        SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.subscriber()?;
+    let approved = SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.subscriber()?;
+    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.subscriber()?;
+    let started_ns = monotonic_ns();
+    let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
+    // The approved path's farthest distance from the middle and its fastest speed, of
+    // the last setpoint seen while the watchdog was still live.
+    let mut path_at_fault = (0.0_f64, 0.0_f64);
+    let mut fault: Option<WatchdogStatus> = None;
+    let mut last_status: Option<WatchdogStatus> = None;
+    let mut parked: Option<PlcStatus> = None;
+    let mut was_live = false;
+    // The watchdog path's own time from the fault on: it advances by the time between
+    // its steps, at most two tick periods per step (after a stall it resumes instead of
+    // jumping). Setpoints the watch missed (sequence gaps) count at two periods each, so
+    // this is an upper bound of the path's time.
+    let max_step_ns = 2 * u64::from(config.pipeline.tick_period_us) * 1000;
+    let mut path_ns = 0u64;
+    let mut last_setpoint: Option<(u64, u32)> = None;
+    while Instant::now() < deadline {
+        approved.wait(Duration::from_millis(1))?;
+        while let Some(setpoint) = approved.receive()? {
+            let k = (setpoint.actuator_count as usize).min(n);
+            let path_now = (0..k).fold((0.0, 0.0), |(d, v), i| {
+                (
+                    f64::max(d, (setpoint.stroke_m[i] - middle_m).abs()),
+                    f64::max(v, setpoint.stroke_velocity_m_s[i].abs()),
+                )
+            });
+            let state = WatchdogState::from_code(setpoint.watchdog_state);
+            if fault.is_none() && live(state) {
+                path_at_fault = path_now;
+            }
+            if was_live && !live(state) {
+                let now = (setpoint.header.t_origin_ns, setpoint.header.sequence);
+                if let Some((t, seq)) = last_setpoint {
+                    let steps = u64::from(now.1.wrapping_sub(seq).max(1));
+                    path_ns += now.0.saturating_sub(t).min(steps * max_step_ns);
+                }
+                last_setpoint = Some(now);
+            }
+        }
+        while let Some(status) = watchdog.receive()? {
+            let state = WatchdogState::from_code(status.state);
+            was_live |= live(state);
+            if fault.is_none() && was_live && !live(state) {
+                fault = Some(status);
+            }
+            last_status = Some(status);
+        }
+        if let (Some(fault_status), Some(status)) = (&fault, plc.receive_latest()?) {
+            let at_middle = status.actual_stroke_m[..n]
+                .iter()
+                .all(|s| (s - middle_m).abs() <= tolerance_m);
+            let ok = PlcLinkState::from_code(status.link_state) == Some(PlcLinkState::Ok);
+            if ok
+                && at_middle
+                && PlcState::from_code(status.plc_state) == Some(PlcState::Parked)
+                && status.t_last_status_ns > fault_status.t_last_transition_ns
+            {
+                parked = Some(status);
+                break;
+            }
+        }
+    }
+    let t_fault_ns = fault.map(|f| f.t_last_transition_ns);
+    let t_parked_ns = parked.map(|p| p.t_last_status_ns);
+    let time_to_park_s = match (t_fault_ns, t_parked_ns) {
+        (Some(f), Some(p)) => Some(p.saturating_sub(f) as f64 * 1e-9),
+        _ => None,
+    };
+    println!(
+        "{}",
+        json!({
+            "t_watch_start_ns": started_ns,
+            "t_fault_ns": t_fault_ns,
+            "t_parked_ns": t_parked_ns,
+            "time_to_park_s": time_to_park_s,
+            "path_time_to_park_s": path_ns as f64 * 1e-9,
+            "distance_at_fault_m": path_at_fault.0,
+            "speed_at_fault_m_s": path_at_fault.1,
+            "fault": watchdog_json(fault.as_ref()),
+            "watchdog_now": watchdog_json(last_status.as_ref()),
+            "plc_parked": plc_json(parked.as_ref()),
+        })
+    );
+    if parked.is_none() {
+        bail!("within {timeout_s} s the watchdog did not leave motion and the PLC did not park at the middle");
+    }
+    Ok(())
+}
