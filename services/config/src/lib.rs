@@ -12,6 +12,7 @@ pub mod mca;
 pub mod pipeline;
 pub mod platform;
 pub mod plc_sim;
+pub mod road;
 pub mod vehicle;
 pub mod watchdog;
 
@@ -27,7 +28,8 @@ pub use pipeline::{
 };
 pub use platform::PlatformParams;
 pub use plc_sim::PlcSimParams;
-pub use vehicle::VehicleParams;
+pub use road::{ObstacleParams, ObstacleTracks, RoadClassName, RoadParams};
+pub use vehicle::{TwoTrackParams, VehicleModelKind, VehicleParams};
 pub use watchdog::WatchdogParams;
 
 /// A config that could not be read, parsed or accepted.
@@ -108,6 +110,8 @@ pub struct Config {
     pub plc: PlcLinkParams,
     /// The PLC simulator (used when `plc.simulated = true`, and by `plc-sim` itself).
     pub plc_sim: PlcSimParams,
+    /// The road under the vehicle.
+    pub road: RoadParams,
 }
 
 impl Config {
@@ -142,6 +146,7 @@ impl Config {
         self.watchdog.validate()?;
         self.plc.validate()?;
         self.plc_sim.validate()?;
+        self.road.validate()?;
         self.validate_across_sections()
     }
 
@@ -153,6 +158,17 @@ impl Config {
                 self.watchdog.stroke_margin_m,
                 format!(
                     "less than half the stroke range platform.stroke_max_m - platform.stroke_min_m = {stroke_range_m} m"
+                ),
+            ));
+        }
+        let input_period_ms = f64::from(self.pipeline.input_period_ms);
+        if self.watchdog.driver_input_stale_ms < 3.0 * input_period_ms {
+            return Err(ConfigError::invalid(
+                "watchdog.driver_input_stale_ms",
+                self.watchdog.driver_input_stale_ms,
+                format!(
+                    "at least 3 input periods, 3 × pipeline.input_period_ms = {} ms",
+                    3.0 * input_period_ms
                 ),
             ));
         }
