@@ -69,12 +69,19 @@ pub struct TestRig {
     pub plc_port: u16,
     /// plc-udp's status port.
     pub host_port: u16,
+    /// One rig at a time per test binary: a drive is seven processes at 1 kHz with the
+    /// 1 ms chain at SCHED_FIFO on one CPU, and two drives on this 2-core machine starve
+    /// each other into stale-input faults that are the test's load, not the code's.
+    _one_rig_at_a_time: std::sync::MutexGuard<'static, ()>,
 }
 
 impl TestRig {
     /// A config with a unique prefix and ports, plus `extra` TOML appended (sections the
     /// test wants to change; it must not repeat `[pipeline]` or `[plc]`).
     pub fn new(tag: &str, extra: &str) -> Self {
+        static ONE_RIG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        // A test that failed while holding the rig poisons the lock; the next still runs.
+        let one_rig_at_a_time = ONE_RIG.lock().unwrap_or_else(|e| e.into_inner());
         let prefix = unique_name(tag);
         let dir = std::env::temp_dir().join(&prefix);
         std::fs::create_dir_all(&dir).unwrap_or_default();
@@ -91,6 +98,7 @@ impl TestRig {
             prefix,
             plc_port,
             host_port,
+            _one_rig_at_a_time: one_rig_at_a_time,
         }
     }
 

@@ -80,8 +80,10 @@ fn a_lossy_corrupting_duplicating_reordering_link_breaks_no_limit() {
         "status_lost",
     ] {
         let n = count(&report, &["plc", "impairments", kind]);
-        // 2 % of ≥ 5000 is ≥ 100 expected; fewer than 40 would mean it did not act.
-        assert!(n >= 40, "{kind}: {n}");
+        // Datagrams: 2 % of ≥ 5000 is ≥ 100 expected; status (every 10 ms): 5 % of ≥ 500
+        // is ≥ 25 expected. A quarter of that would mean it did not act.
+        let at_least = if kind == "status_lost" { 8 } else { 40 };
+        assert!(n >= at_least, "{kind}: {n}");
     }
     // A one-bit flip is always caught (CRC-32 detects every single-bit error).
     let malformed: u64 = plc["datagrams_malformed"]
@@ -286,7 +288,10 @@ fn no_plc_listening_is_reported_and_nothing_crashes() {
     // instead of driving toward nobody.
     let watchdog = &report["watchdog"];
     assert_eq!(watchdog["final_state"], "fault", "{watchdog}");
-    assert_eq!(watchdog["last_transition_reason"], "plc-fault", "{watchdog}");
+    assert_eq!(
+        watchdog["last_transition_reason"], "plc-fault",
+        "{watchdog}"
+    );
     let processes = report["processes"].as_array().cloned().unwrap_or_default();
     for process in &processes {
         assert_eq!(process["exit"], "ok", "{process}");

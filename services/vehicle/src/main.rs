@@ -27,8 +27,7 @@ fn run() -> anyhow::Result<()> {
     let context = start_stage(StageId::Vehicle, &args.stage)?;
     let config = &context.config;
     let prefix = context.prefix();
-    let mut model = VehicleModel::from_config(config)
-        .context("cannot set up the vehicle model")?;
+    let mut model = VehicleModel::from_config(config).context("cannot set up the vehicle model")?;
     let input =
         SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.subscriber()?;
     let mut motion_out =

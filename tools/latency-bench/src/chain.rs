@@ -121,8 +121,7 @@ impl VehicleStage {
     /// From the config.
     pub fn new(config: &Config) -> anyhow::Result<Self> {
         Ok(Self {
-            model: VehicleModel::from_config(config)
-                .context("cannot set up the vehicle model")?,
+            model: VehicleModel::from_config(config).context("cannot set up the vehicle model")?,
             tick_period_s: config.tick_period_s(),
         })
     }

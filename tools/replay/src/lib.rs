@@ -216,8 +216,7 @@ pub fn run(
                     .map_err(|e| setup("driver input")(&e))?,
             ),
             vehicle: Box::new(
-                VehicleModel::from_config(config)
-                    .map_err(|e| setup("vehicle model")(&e))?,
+                VehicleModel::from_config(config).map_err(|e| setup("vehicle model")(&e))?,
             ),
             input_every: (u64::from(config.pipeline.input_period_ms) * 1_000_000
                 / period_ns.max(1))
