@@ -370,3 +370,76 @@ fn a_buggy_pose_stream_replacing_the_mca_faults_through_the_ik() {
         ],
     );
 }
+
+/// The watchdog's part of `efds-operator status`.
+fn watchdog_status(rig: &TestRig) -> Value {
+    let output = rig.operator(&["status"]);
+    let status: Value = serde_json::from_slice(&output.stdout).unwrap_or(Value::Null);
+    status["watchdog"].clone()
+}
+
+/// A buggy vehicle: an extra publisher of vehicle motion sending NaN, ±infinity, a huge
+/// step, an absurd force, stale and backwards samples between the real ones. The MCA is
+/// the first judge: it refuses non-finite motion (holds its last pose and counts it), so
+/// no non-finite value ever reaches the watchdog, which stays active. Finite nonsense goes
+/// through the MCA's filters and limits; if what is left still asks too much, the
+/// watchdog answers with a fault of a motion kind and parks (then reset + start).
+/// Whatever happens: nothing breaks a limit at the PLC, and the platform ends parked at
+/// the middle.
+#[test]
+fn a_buggy_vehicle_motion_publisher_never_reaches_the_plc() {
+    let rig = TestRig::new("bug-vehicle-motion", EXTRA);
+    let report_path = report_arg(&rig);
+    let mut supervisor =
+        rig.spawn_supervisor(&["--duration", "180", "--quiet", "--report", &report_path]);
+    rig.operator_until("start", "active", 20.0);
+    let motion_kinds = [
+        "tilt",
+        "tilt-rate",
+        "stroke",
+        "stroke-velocity",
+        "stroke-acceleration",
+        "spike",
+        "unreachable",
+        "stale",
+        "sequence",
+    ];
+    for (fault, count) in [
+        ("nan", 40),
+        ("inf", 40),
+        ("neg-inf", 40),
+        ("huge-step", 40),
+        ("out-of-range", 40),
+        ("stale", 20),
+        ("backwards", 20),
+    ] {
+        rig.fault_publisher("vehicle-motion", fault, count, None);
+        std::thread::sleep(Duration::from_millis(300));
+        let watchdog = watchdog_status(&rig);
+        let state = watchdog["state"].as_str().unwrap_or("?").to_owned();
+        assert_eq!(
+            watchdog["limit_hits"]["not-finite"].as_u64(),
+            Some(0),
+            "{fault}: a non-finite value got past the MCA: {watchdog}"
+        );
+        if fault.contains("inf") || fault == "nan" {
+            assert_eq!(state, "active", "{fault}: {watchdog}");
+        } else if state != "active" {
+            let kind = watchdog["fault_limit"].as_str().unwrap_or("-");
+            assert!(
+                state == "fault" && motion_kinds.contains(&kind),
+                "{fault}: watchdog {state} ({kind}): {watchdog}"
+            );
+            reset_and_start(&rig);
+        }
+        eprintln!(
+            "matrix: vehicle_motion extra publisher: {fault} x{count} | watchdog {state} (kind {}) | not-finite at the watchdog 0",
+            watchdog["fault_limit"]
+        );
+    }
+    signal(supervisor.id(), "TERM");
+    let status = supervisor.wait().expect("supervisor ends");
+    let report = read_json(std::path::Path::new(&report_path));
+    assert!(status.code().is_some(), "{report}");
+    check_report("buggy vehicle-motion", &report);
+}

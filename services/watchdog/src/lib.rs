@@ -237,13 +237,22 @@ impl Watchdog {
         // sub-steps of at most one period so the path is the same however it is sampled.
         // It never catches up more than MAX_CATCH_UP_PERIODS, so that after a stall it
         // resumes from where it was instead of jumping to where it would be.
+        // A step with a command is stamped with the command's origin (the vehicle tick),
+        // which after a stall of the chain comes in a burst of ticks 1 ms apart in origin
+        // time but not in wall time: catching up there would put more path between two
+        // setpoints than their origin times allow, so command steps cover at most two
+        // periods. Steps of the watchdog's own (stamped with now) catch up fully.
+        let catch_up_periods = if command.is_some() {
+            2
+        } else {
+            MAX_CATCH_UP_PERIODS
+        };
         let covered_s = if gap_ns == 0 {
             self.tick_period_s
         } else {
-            (gap_ns as f64 * 1e-9).min(MAX_CATCH_UP_PERIODS as f64 * self.tick_period_s)
+            (gap_ns as f64 * 1e-9).min(f64::from(catch_up_periods) * self.tick_period_s)
         };
-        let substeps =
-            ((covered_s / self.tick_period_s).ceil() as u32).clamp(1, MAX_CATCH_UP_PERIODS);
+        let substeps = ((covered_s / self.tick_period_s).ceil() as u32).clamp(1, catch_up_periods);
         let dt_s = covered_s / f64::from(substeps);
         self.last_step_ns = Some(now_ns);
 
