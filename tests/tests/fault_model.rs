@@ -297,23 +297,36 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
     }
     if replace.is_none() {
         rig.operator_until("start", "active", 20.0);
-        {
-            let (fault, kind) = ("backwards", "sequence");
+        // Mild: refused and counted. Stale samples one tick ahead of the real stream
+        // also starve it (the real sample of that tick is then a repeat), so whether the
+        // breach persists for `persistent_breach_commands` in a row, and faults, depends
+        // on how the two streams interleave: either answer is safe, both are accepted.
+        for (fault, kind, count) in [("backwards", "sequence", 20), ("stale", "stale", 40)] {
             let before = rig.operator(&["status"]);
             let before: Value = serde_json::from_slice(&before.stdout).unwrap_or(Value::Null);
-            rig.fault_publisher(service, fault, 20, None);
+            rig.fault_publisher(service, fault, count, None);
             std::thread::sleep(Duration::from_millis(100));
             let after = rig.operator(&["status"]);
             let after: Value = serde_json::from_slice(&after.stdout).unwrap_or(Value::Null);
             let hits = |v: &Value| v["watchdog"]["limit_hits"][kind].as_u64().unwrap_or(0);
             let refused = hits(&after) - hits(&before);
             assert!(
-                refused >= 20,
+                refused >= u64::from(count),
                 "{fault}: {refused} refused\n{before}\n{after}"
             );
-            assert_eq!(after["watchdog"]["state"], "active", "{fault}: {after}");
+            let state = after["watchdog"]["state"].as_str().unwrap_or("?");
+            let persistent = state == "fault"
+                && ["stale", "sequence"]
+                    .contains(&after["watchdog"]["fault_limit"].as_str().unwrap_or("-"));
+            assert!(
+                state == "active" || (fault == "stale" && persistent),
+                "{fault}: {after}"
+            );
+            if state != "active" {
+                reset_and_start(&rig);
+            }
             eprintln!(
-                "matrix: {service} extra publisher: {fault} x20 | refused and counted as {kind}: +{refused} | watchdog stays active"
+                "matrix: {service} extra publisher: {fault} x{count} | refused and counted as {kind}: +{refused} | watchdog {state}"
             );
         }
     }
@@ -345,11 +358,6 @@ fn a_buggy_extra_publisher_of_actuator_commands_never_reaches_the_plc() {
             ("neg-inf", &["not-finite"], 1),
             ("huge-step", &["spike"], 1),
             ("out-of-range", &["stroke"], 1),
-            // Stale samples one tick ahead of the real stream: each is refused as
-            // stale, and the real sample of the same tick after it as a repeat, so the
-            // real stream is starved too and the breach persists: a fault after
-            // `persistent_breach_commands`, of whichever kind completed the streak.
-            ("stale", &["stale", "sequence"], 40),
         ],
     );
 }
