@@ -9,7 +9,14 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::OnceLock;
 
 /// The directory with the workspace's binaries, built once per test process with the
-/// same profile as the running test (so `cargo test --release` tests release binaries).
+/// same profile as the running test (`cargo test --profile ci` tests `ci` binaries,
+/// `--release` release ones).
+///
+/// The build asks for the test targets too (`--bins --tests`): that makes cargo resolve
+/// features exactly as the enclosing `cargo test` did (dev-dependencies enable features
+/// of shared crates), so every library the test build compiled is reused and only the
+/// binaries are linked. A plain `--bins` build would compile a second copy of every crate
+/// whose features differ.
 pub fn binaries_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
@@ -20,19 +27,19 @@ pub fn binaries_dir() -> &'static Path {
             .and_then(Path::parent)
             .map(Path::to_path_buf)
             .unwrap_or_default();
-        let release = profile_dir.file_name().is_some_and(|n| n == "release");
+        let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
+            Some("debug") | None => "dev".to_string(),
+            Some(name) => name.to_string(),
+        };
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut command = Command::new(cargo);
-        command
-            .args(["build", "--workspace", "--bins", "--quiet"])
-            .current_dir(env!("CARGO_MANIFEST_DIR"));
-        if release {
-            command.arg("--release");
-        }
-        let status = command.status();
+        let status = Command::new(cargo)
+            .args(["build", "--workspace", "--bins", "--tests", "--quiet"])
+            .args(["--profile", &profile])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .status();
         assert!(
             status.as_ref().is_ok_and(|s| s.success()),
-            "building the workspace binaries failed: {status:?}"
+            "building the workspace binaries (profile {profile}) failed: {status:?}"
         );
         profile_dir
     })

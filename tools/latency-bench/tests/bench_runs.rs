@@ -4,35 +4,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::Value;
-
-/// target/<profile>, where cargo put this test's binary and the pipeline's.
-fn profile_dir() -> PathBuf {
-    let exe = PathBuf::from(env!("CARGO_BIN_EXE_latency-bench"));
-    exe.parent().unwrap().to_path_buf()
-}
-
-/// Build the pipeline's binaries in this profile (the bench runs them).
-fn build_pipeline_binaries(profile_dir: &Path) {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut command = Command::new(cargo);
-    command
-        .args(["build", "--quiet", "--bins"])
-        .args(["-p", "input", "-p", "vehicle", "-p", "mca", "-p", "ik"])
-        .args(["-p", "watchdog", "-p", "plc-udp", "-p", "plc-sim"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"));
-    if profile_dir
-        .file_name()
-        .is_some_and(|name| name == "release")
-    {
-        command.arg("--release");
-    }
-    let status = command.status().unwrap();
-    assert!(status.success(), "building the pipeline binaries failed");
-}
 
 fn percentiles_ordered(summary: &Value, what: &str) {
     let keys = ["p50", "p90", "p99", "p999", "p9999", "max"];
@@ -54,8 +28,8 @@ fn count(summary: &Value) -> u64 {
 
 #[test]
 fn two_seconds_per_mode_give_complete_sane_output() {
-    let profile_dir = profile_dir();
-    build_pipeline_binaries(&profile_dir);
+    // The pipeline's binaries, built once for all system tests in this profile.
+    let profile_dir = efds_system_tests::binaries_dir();
     let out_dir = std::env::temp_dir().join(format!("latency-bench-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out_dir);
     let json_path = out_dir.join("result.json");
