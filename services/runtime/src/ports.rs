@@ -254,17 +254,42 @@ pub struct SampleSubscriber<S: Carried> {
 }
 
 impl<S: Carried> SampleSubscriber<S> {
-    /// Wait until a publisher notified or the timeout passed (rounded up to whole
-    /// milliseconds by epoll: not a clock). Returns the number of notifications; the
-    /// notifications are consumed here, the samples stay to be received.
-    /// A signal (SIGTERM, SIGINT) interrupting the wait is a normal wake-up: the loop then
-    /// sees its stop flag.
+    /// Wait until a publisher notified or the timeout passed. Returns the number of
+    /// notifications; the notifications are consumed here, the samples stay to be
+    /// received. A signal (SIGTERM, SIGINT) interrupting the wait is a normal wake-up: the
+    /// loop then sees its stop flag.
+    ///
+    /// The wait is a `ppoll` on the listener's socket with a nanosecond timeout, not
+    /// iceoryx2's `Listener::timed_wait`: that one sets `SO_RCVTIMEO`, which the kernel
+    /// counts in jiffies, so a 1 ms timeout took 8–12 ms on this project's VM (HZ = 250)
+    /// and the stages' 1 ms fallback clocks (watchdog, plc-udp) ran 8–12× too slow when
+    /// upstream fell silent.
     pub fn wait(&self, timeout: Duration) -> Result<u64, PortError> {
-        match self.listener.timed_wait(|_| {}, timeout) {
-            Ok(count) => Ok(count),
-            Err(ListenerWaitError::InterruptSignal) => Ok(0),
-            Err(e) => Err(PortError::new("cannot wait on", &self.name, e)),
+        // SAFETY: the descriptor belongs to the listener, which outlives this call; it is
+        // only polled, never stored or closed.
+        let fd = unsafe { self.listener.file_descriptor().native_handle() };
+        let mut poll_fd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let timeout_ts = libc::timespec {
+            tv_sec: timeout.as_secs() as libc::time_t,
+            tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+        };
+        // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+        let rc = unsafe { libc::ppoll(&mut poll_fd, 1, &timeout_ts, core::ptr::null()) };
+        if rc < 0 {
+            let error = std::io::Error::last_os_error();
+            if error.kind() != std::io::ErrorKind::Interrupted {
+                return Err(PortError::new("cannot wait on", &self.name, error));
+            }
+            return Ok(0);
         }
+        if rc == 0 {
+            return Ok(0);
+        }
+        self.clear_notifications()
     }
 
     /// Consume pending notifications without blocking.
@@ -332,6 +357,36 @@ mod tests {
             assert_eq!(received.speed_m_s, tick as f64);
         }
         assert!(subscriber.receive().unwrap().is_none());
+    }
+
+    /// The timeout is honoured at sub-jiffy resolution: the median 1 ms wait is well
+    /// under half the median 5 ms wait (with `SO_RCVTIMEO` both took 8–12 ms here).
+    /// Medians and a ratio, so a stall of the machine does not decide the test.
+    #[test]
+    fn a_short_wait_times_out_after_its_own_timeout_not_a_jiffy() {
+        quiet_iceoryx2_logging();
+        let node = create_node("ports-wait").unwrap();
+        let service =
+            SampleService::<VehicleMotion>::open_or_create(&node, &prefix("wait")).unwrap();
+        let subscriber = service.subscriber().unwrap();
+        let median_wait_ns = |timeout: Duration| {
+            let mut waits: Vec<u64> = (0..21)
+                .map(|_| {
+                    let start = monotonic_ns();
+                    assert_eq!(subscriber.wait(timeout).unwrap(), 0, "nobody notified");
+                    monotonic_ns() - start
+                })
+                .collect();
+            waits.sort_unstable();
+            waits[waits.len() / 2]
+        };
+        let short_ns = median_wait_ns(Duration::from_millis(1));
+        let long_ns = median_wait_ns(Duration::from_millis(5));
+        assert!(short_ns >= 1_000_000, "a wait ended early: {short_ns} ns");
+        assert!(
+            2 * short_ns < long_ns,
+            "median 1 ms wait {short_ns} ns, median 5 ms wait {long_ns} ns"
+        );
     }
 
     #[test]
