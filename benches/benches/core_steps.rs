@@ -51,7 +51,8 @@ fn core_steps(c: &mut Criterion) {
     });
 
     let command = ik.step(&pose);
-    let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s());
+    let mut watchdog =
+        Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s()).expect("rig");
     let mut tick = 1u64;
     c.bench_function("watchdog_step", |b| {
         b.iter(|| {
@@ -74,7 +75,8 @@ fn core_steps(c: &mut Criterion) {
     });
 
     // One tick of the whole chain in one thread (the replay tool's inner loop).
-    let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s());
+    let mut watchdog =
+        Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s()).expect("rig");
     watchdog.step(0, Some(OperatorCommandKind::Start), None, None);
     let mut tick = 0u64;
     c.bench_function("chain_tick", |b| {

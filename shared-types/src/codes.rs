@@ -83,8 +83,11 @@ coded_enum! {
         Parking = 3 => "parking",
         /// A latched fault: parking or parked, until an operator reset.
         Fault = 4 => "fault",
-        /// Emergency stop: the PLC was told to drive off at once.
+        /// Emergency stop: the PLC was told to drive off at once, or reported its own.
         EStop = 5 => "e-stop",
+        /// Still where the platform is, after a reset away from the middle: nothing moves
+        /// until a park command drives it to the middle (a reset never starts motion).
+        Stopped = 6 => "stopped",
     }
 }
 
@@ -100,6 +103,9 @@ coded_enum! {
         Park = 2 => "park",
         /// The PLC drives off at once (emergency stop).
         EStop = 3 => "e-stop",
+        /// The operator's reset of an e-stop or fault: the PLC leaves e-stop or fault and
+        /// stays still (protocol v1 extension; docs/plc-protocol.md).
+        Reset = 4 => "reset",
     }
 }
 
@@ -172,6 +178,8 @@ coded_enum! {
         PlcFault = 9 => "plc-fault",
         /// The driver input went stale (an unplugged wheel, a stopped input process).
         StaleDriverInput = 10 => "stale-driver-input",
+        /// The PLC reported its own emergency stop.
+        PlcEStop = 11 => "plc-e-stop",
     }
 }
 
@@ -203,12 +211,35 @@ coded_enum! {
         ActuatorCount = 10 => "actuator-count",
         /// The newest driver input is older than `watchdog.driver_input_stale_ms`.
         DriverInputStale = 11 => "driver-input-stale",
+        /// The pose a command reports is not the pose its strokes make (forward
+        /// kinematics): a buggy IK, a wrong geometry or a foreign publisher.
+        PoseMismatch = 12 => "pose-mismatch",
+        /// The approved path's own step had to be shortened to keep the tilt or the
+        /// tilt rate of its strokes within the limits (counted, not a fault).
+        PathAttitude = 13 => "path-attitude",
     }
 }
 
 /// Number of slots in [`crate::WatchdogStatus::limit_hits`]; larger than the number of
 /// [`LimitKind`]s so that new kinds do not change the layout.
 pub const LIMIT_KIND_SLOTS: usize = 16;
+
+coded_enum! {
+    /// Why the watchdog refused (or dropped) the last start request.
+    StartRefusal {
+        /// No start was refused.
+        None = 0 => "none",
+        /// The watchdog was not parked (start is accepted only in parked).
+        NotParked = 1 => "not-parked",
+        /// The PLC did not report parked (or its link is down).
+        PlcNotParked = 2 => "plc-not-parked",
+        /// The PLC's actual strokes were not at the middle within
+        /// `watchdog.start_plc_tolerance_m`.
+        PlcNotAtMiddle = 3 => "plc-not-at-middle",
+        /// No fresh command arrived within `watchdog.start_request_timeout_ms`.
+        Expired = 4 => "expired",
+    }
+}
 
 coded_enum! {
     /// The processes of a pipeline, as they identify themselves in heartbeats.

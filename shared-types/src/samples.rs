@@ -264,7 +264,7 @@ impl_sample!(ApprovedSetpoint, 2, 160);
 /// The watchdog's state, counters and last transition, every tick it runs.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::WatchdogStatus.v2")]
+#[type_name("efds::WatchdogStatus.v3")]
 pub struct WatchdogStatus {
     /// Common header.
     pub header: SampleHeader,
@@ -286,8 +286,13 @@ pub struct WatchdogStatus {
     pub reason: u32,
     /// The limit that caused the latched fault, [`crate::LimitKind`] code, or u32::MAX.
     pub fault_limit: u32,
+    /// Why the last start request was refused, [`crate::StartRefusal`] code.
+    pub start_refusal: u32,
+    /// Operator commands and button intents dropped because the queue was full (an
+    /// e-stop is never dropped).
+    pub operator_commands_dropped: u32,
 }
-impl_sample!(WatchdogStatus, 2, 224);
+impl_sample!(WatchdogStatus, 3, 232);
 
 /// The PLC's status as plc-udp last received it, plus the link's own counters.
 #[repr(C)]
@@ -445,7 +450,7 @@ mod tests {
         );
         assert_eq!(
             core::mem::size_of::<WatchdogStatus>(),
-            48 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 4 * 4
+            48 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 6 * 4
         );
         assert_eq!(
             core::mem::size_of::<PlcStatus>(),

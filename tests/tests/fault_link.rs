@@ -262,10 +262,19 @@ fn the_plc_killed_mid_drive_is_reported_and_plc_udp_survives() {
 }
 
 /// No PLC at all (nothing listens on its address): plc-udp sends, hears nothing, reports
-/// no status yet; the supervisor reports that the platform never confirmed parked.
+/// no status yet; the supervisor reports that the platform never confirmed parked. With
+/// real hardware (`plc.simulated = false`) the config refuses `auto_start`, so the
+/// operator starts: a start toward a PLC never heard is refused (`plc-not-parked`), and
+/// nothing moves.
 #[test]
 fn no_plc_listening_is_reported_and_nothing_crashes() {
-    let rig = TestRig::new("link-no-plc", "[supervisor]\npark_timeout_s = 1.0\n");
+    let rig = TestRig::new(
+        "link-no-plc",
+        "[supervisor]
+park_timeout_s = 1.0
+auto_start = false
+",
+    );
     // Not simulated: the supervisor starts no plc-sim, and nothing binds the PLC's port.
     let text = std::fs::read_to_string(&rig.config).unwrap();
     std::fs::write(
@@ -273,7 +282,29 @@ fn no_plc_listening_is_reported_and_nothing_crashes() {
         text.replace("[plc]\n", "[plc]\nsimulated = false\n"),
     )
     .unwrap();
-    let (output, report) = run_supervisor(&rig, "4");
+    let supervisor = std::thread::spawn({
+        let rig_config = rig.config.clone();
+        let report = rig.path("report.json");
+        move || {
+            let output =
+                std::process::Command::new(efds_system_tests::binaries_dir().join("supervisor"))
+                    .arg("--config")
+                    .arg(&rig_config)
+                    .args(["--duration", "4", "--quiet", "--report"])
+                    .arg(&report)
+                    .output()
+                    .unwrap();
+            (output, report)
+        }
+    });
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    let started = rig.operator(&["start"]);
+    eprintln!(
+        "efds-operator start: {}",
+        String::from_utf8_lossy(&started.stdout)
+    );
+    let (output, report_path) = supervisor.join().unwrap();
+    let report = read_json(&report_path);
     let link = &report["plc_link"];
     eprintln!("plc_link {link}");
     print_matrix_row("no PLC listening", &report, None);
@@ -284,14 +315,10 @@ fn no_plc_listening_is_reported_and_nothing_crashes() {
         "{link}"
     );
     assert_eq!(report["parked"], false);
-    // A PLC never heard is a PLC that does not follow: the watchdog faults on the start
-    // instead of driving toward nobody.
+    // A PLC never heard does not follow: the start is refused, the path never moved.
     let watchdog = &report["watchdog"];
-    assert_eq!(watchdog["final_state"], "fault", "{watchdog}");
-    assert_eq!(
-        watchdog["last_transition_reason"], "plc-fault",
-        "{watchdog}"
-    );
+    assert_eq!(watchdog["final_state"], "parked", "{watchdog}");
+    assert_eq!(watchdog["start_refusal"], "plc-not-parked", "{watchdog}");
     let processes = report["processes"].as_array().cloned().unwrap_or_default();
     for process in &processes {
         assert_eq!(process["exit"], "ok", "{process}");

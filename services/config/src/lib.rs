@@ -172,6 +172,14 @@ impl Config {
                 ),
             ));
         }
+        // With real hardware, motion starts only on an operator's start.
+        if self.supervisor.auto_start && !self.plc.simulated {
+            return Err(ConfigError::invalid(
+                "supervisor.auto_start",
+                true,
+                "false when plc.simulated = false (with real hardware, motion starts only on an operator start: efds-operator start)",
+            ));
+        }
         if self.watchdog.max_tilt_rad() >= std::f64::consts::FRAC_PI_2 {
             return Err(ConfigError::invalid(
                 "watchdog.max_tilt_deg",
@@ -205,6 +213,18 @@ mod tests {
         Config::default()
             .validate()
             .expect("built-in defaults are valid");
+    }
+
+    #[test]
+    fn auto_start_with_a_real_plc_is_refused() {
+        let mut config = Config::default();
+        config.plc.simulated = false;
+        let err = config.validate().unwrap_err();
+        assert_eq!(err.key(), Some("supervisor.auto_start"), "{err}");
+        config.supervisor.auto_start = false;
+        config
+            .validate()
+            .expect("an operator-started real rig is valid");
     }
 
     #[test]

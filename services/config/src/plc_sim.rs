@@ -52,6 +52,12 @@ pub struct PlcSimParams {
     pub acceleration_window_datagrams: u32,
     /// The time base of the speed and acceleration checks.
     pub time_base: JudgeTimeBase,
+    /// Test event: the PLC's own e-stop button is pressed this long after plc-sim
+    /// started, s (negative: never). Only the host's reset datagram releases it.
+    pub estop_at_s: f64,
+    /// Test event: a drive fault (state fault, fault bit 16) this long after plc-sim
+    /// started, s (negative: never). Only the host's reset datagram clears it.
+    pub drive_fault_at_s: f64,
     /// Link impairments for fault-injection tests (`[plc_sim.impairments]`); off by default.
     pub impairments: ImpairmentParams,
 }
@@ -137,6 +143,8 @@ impl Default for PlcSimParams {
             max_acceleration_m_s2: 19.6,
             parking_speed_m_s: 0.05,
             parked_tolerance_m: 0.0001,
+            estop_at_s: -1.0,
+            drive_fault_at_s: -1.0,
             comm_timeout_ms: 100,
             status_period_ms: 10,
             limit_tolerance_ratio: 0.01,
@@ -151,6 +159,12 @@ impl Default for PlcSimParams {
 impl PlcSimParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        for (key, value) in [
+            ("plc_sim.estop_at_s", self.estop_at_s),
+            ("plc_sim.drive_fault_at_s", self.drive_fault_at_s),
+        ] {
+            check::in_range(key, value, -1.0, 86_400.0)?;
+        }
         check::above(
             "plc_sim.actuator_time_constant_s",
             self.actuator_time_constant_s,

@@ -23,6 +23,16 @@ pub struct WatchdogParams {
     pub max_roll_rate_deg_s: f64,
     /// Pitch-rate safety limit, °/s (well above the MCA's 3.6 °/s perception threshold).
     pub max_pitch_rate_deg_s: f64,
+    /// Roll and pitch deceleration the approved path plans with, °/s²: the path never
+    /// tilts faster than it can stop at this deceleration before the tilt limit.
+    pub max_tilt_acceleration_deg_s2: f64,
+    /// A start request that cannot be carried out within this time (no fresh command,
+    /// the PLC not parked) is dropped, ms: a start sent while upstream is dead does not
+    /// start motion minutes later.
+    pub start_request_timeout_ms: f64,
+    /// A start is accepted only while the PLC reports parked with every actual stroke this
+    /// close to the middle, m.
+    pub start_plc_tolerance_m: f64,
     /// A command older than this (origin time to now) is stale, ms.
     pub stale_after_ms: f64,
     /// Without a fresh command for this long while active, the watchdog faults and parks, ms.
@@ -52,6 +62,9 @@ impl Default for WatchdogParams {
             max_tilt_deg: 7.0,
             max_roll_rate_deg_s: 30.0,
             max_pitch_rate_deg_s: 30.0,
+            max_tilt_acceleration_deg_s2: 300.0,
+            start_request_timeout_ms: 1000.0,
+            start_plc_tolerance_m: 0.0005,
             stale_after_ms: 10.0,
             park_after_stale_ms: 50.0,
             persistent_breach_commands: 20,
@@ -102,6 +115,24 @@ impl WatchdogParams {
             self.max_pitch_rate_deg_s,
             0.0,
             360.0,
+        )?;
+        check::above(
+            "watchdog.max_tilt_acceleration_deg_s2",
+            self.max_tilt_acceleration_deg_s2,
+            0.0,
+            100_000.0,
+        )?;
+        check::in_range(
+            "watchdog.start_request_timeout_ms",
+            self.start_request_timeout_ms,
+            1.0,
+            60_000.0,
+        )?;
+        check::in_range(
+            "watchdog.start_plc_tolerance_m",
+            self.start_plc_tolerance_m,
+            0.0,
+            0.01,
         )?;
         check::in_range("watchdog.stale_after_ms", self.stale_after_ms, 1.0, 1000.0)?;
         check::in_range(

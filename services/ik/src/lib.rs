@@ -170,6 +170,9 @@ pub struct FkSolution {
     pub iterations: u32,
     /// Condition number of the Jacobian at the pose.
     pub condition_number: f64,
+    /// The inverse Jacobian at the pose, d stroke_i / d dof_j (as
+    /// [`IkSolution::jacobian`]): pose rates from stroke velocities solve J·ṗ = q̇.
+    pub jacobian: SMatrix<f64, MAX_ACTUATORS, MAX_ACTUATORS>,
     /// The pose's strokes are within the limits.
     pub reachable: bool,
 }
@@ -439,6 +442,7 @@ impl Ik {
                     pose: solution.pose,
                     iterations,
                     condition_number: solution.condition_number,
+                    jacobian: solution.jacobian,
                     reachable: solution.is_reachable(),
                 });
             }

@@ -504,3 +504,20 @@ fn scenario_names_are_the_implemented_scenarios() {
         Err(InputError::SteeringRatio(_))
     ));
 }
+
+#[test]
+fn a_recordings_start_and_reset_buttons_are_not_passed_on() {
+    let params = InputParams {
+        source: efds_config::input::InputSourceKind::Csv,
+        csv_path: "drive.csv".into(),
+        ..InputParams::default()
+    };
+    let all = buttons::START | buttons::PARK | buttons::ESTOP | buttons::RESET;
+    let text = format!(
+        "t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,clutch_ratio,buttons\n\
+         0,0,0,0,0,{all}\n1,0,0,0,0,{all}\n"
+    );
+    let mut core = InputCore::new(&params, STEERING_RATIO, Some(&text)).unwrap();
+    let input = core.step(0.5, None);
+    assert_eq!(input.buttons, buttons::PARK | buttons::ESTOP);
+}

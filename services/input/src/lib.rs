@@ -182,7 +182,10 @@ impl InputCore {
                 input.brake_ratio = row.brake_ratio;
                 input.clutch_ratio = row.clutch_ratio;
                 input.gear = row.gear;
-                input.buttons |= row.buttons;
+                // A recording's START and RESET are history, not the operator's intent
+                // now: only its e-stop and park (the safe direction) are passed on, so a
+                // played-back file never starts motion by itself.
+                input.buttons |= row.buttons & (buttons::ESTOP | buttons::PARK);
                 input.source = InputSource::CsvPlayback.code();
                 input.finished = u32::from(finished);
             }

@@ -149,9 +149,10 @@ impl LinkGuard {
             && strokes
                 .iter()
                 .all(|s| *s >= self.stroke_low_m && *s <= self.stroke_high_m);
-        if mode == SetpointMode::EStop {
-            // An e-stop always goes out; its strokes are informative only, so never send
-            // strokes that failed a check: fall back to the last cleared ones.
+        if matches!(mode, SetpointMode::EStop | SetpointMode::Reset) {
+            // An e-stop (and the operator's reset of one) always goes out; its strokes
+            // are informative only, so never send strokes that failed a check: fall back
+            // to the last cleared ones.
             let stroke_m = if usable {
                 sample.stroke_m
             } else {

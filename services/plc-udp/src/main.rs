@@ -156,7 +156,7 @@ fn run() -> anyhow::Result<()> {
                                 park_latched = false;
                                 eprintln!("plc-udp: the watchdog reports parked: setpoints resume");
                             }
-                            SetpointMode::EStop => {}
+                            SetpointMode::EStop | SetpointMode::Reset => {}
                             SetpointMode::Active | SetpointMode::Hold => {
                                 cleared.mode = SetpointMode::Park
                             }

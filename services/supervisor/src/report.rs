@@ -5,8 +5,8 @@ use std::path::Path;
 use efds_runtime::PlacementOutcome;
 use serde_json::{json, Value};
 use shared_types::{
-    LimitKind, PlcLinkState, PlcState, PlcStatus, SchedPolicy, StageHeartbeat, TransitionReason,
-    WatchdogState, WatchdogStatus,
+    LimitKind, PlcLinkState, PlcState, PlcStatus, SchedPolicy, StageHeartbeat, StartRefusal,
+    TransitionReason, WatchdogState, WatchdogStatus,
 };
 
 use crate::children::Child;
@@ -172,6 +172,8 @@ impl RunReport {
                 "transitions": w.transitions,
                 "commands_received": w.commands_received,
                 "ticks_without_command": w.ticks_without_command,
+                "start_refusal": StartRefusal::from_code(w.start_refusal).map_or("?", StartRefusal::as_str),
+                "operator_commands_dropped": w.operator_commands_dropped,
                 "faults": faults,
             })
         });

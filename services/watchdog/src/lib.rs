@@ -10,11 +10,15 @@
 //! any breach fault → fault (parking, latched until an operator reset);
 //! e-stop → e-stop (the PLC drives off at once).
 
+pub mod attitude;
+
+use attitude::{Attitude, AttitudeLimits, AttitudeState};
 use efds_config::{PlatformParams, WatchdogParams};
+use efds_ik::IkError;
 use shared_types::{
-    ActuatorCommand, ApprovedSetpoint, LimitKind, OperatorCommandKind, PlcLinkState, PlcState,
-    PlcStatus, SampleHeader, SetpointMode, TransitionReason, WatchdogState, WatchdogStatus,
-    LIMIT_KIND_SLOTS, MAX_ACTUATORS,
+    buttons, ActuatorCommand, ApprovedSetpoint, DriverInput, LimitKind, OperatorCommandKind,
+    PlcLinkState, PlcState, PlcStatus, Pose6, SampleHeader, SetpointMode, StartRefusal,
+    TransitionReason, WatchdogState, WatchdogStatus, LIMIT_KIND_SLOTS, MAX_ACTUATORS,
 };
 
 /// What the watchdog believes of the PLC from plc-udp's latest status: the PLC's own state
@@ -48,6 +52,16 @@ const FOLLOW_GAIN_1_S: f64 = 50.0;
 /// Fraction of the acceleration limit the braking-distance cap plans with, leaving room
 /// for the jerk limit's slower build-up of deceleration.
 const BRAKING_FRACTION: f64 = 0.5;
+/// How far the pose a command reports may differ from the pose its strokes make (forward
+/// kinematics) before that is a breach: rad for roll and pitch, m for heave. The IK's
+/// strokes reproduce its pose to ~1e-9; ten times these is gross.
+const POSE_MISMATCH_RAD: f64 = 1e-3;
+const POSE_MISMATCH_M: f64 = 1e-3;
+/// Operator commands and button intents waiting for the next step (an e-stop waits apart
+/// and is never dropped).
+const OPERATOR_QUEUE: usize = 8;
+/// Bisection steps of the attitude fallback (see [`Watchdog::verify_attitude`]).
+const ATTITUDE_BISECTIONS: u32 = 12;
 
 /// The limits in SI units, derived once from the config.
 #[derive(Debug, Clone, Copy)]
@@ -61,9 +75,7 @@ struct Limits {
     speed_m_s: f64,
     acceleration_m_s2: f64,
     jerk_m_s3: f64,
-    tilt_rad: f64,
-    roll_rate_rad_s: f64,
-    pitch_rate_rad_s: f64,
+    attitude: AttitudeLimits,
     stale_ns: u64,
     park_after_stale_ns: u64,
     persistent_breaches: u32,
@@ -71,6 +83,8 @@ struct Limits {
     soft_start_s: f64,
     parking_speed_m_s: f64,
     driver_input_stale_ns: u64,
+    start_request_ns: u64,
+    start_plc_tolerance_m: f64,
 }
 
 /// One finding of the command check.
@@ -100,13 +114,32 @@ pub struct Watchdog {
     reason: TransitionReason,
     fault_limit: Option<LimitKind>,
     axes: [Axis; MAX_ACTUATORS],
+    /// Forward kinematics of the approved path, and the attitude its strokes make now.
+    path_attitude: Attitude,
+    path_state: Option<AttitudeState>,
+    /// Forward kinematics of the commands (its own warm start).
+    command_attitude: Attitude,
     /// The last command that passed every check.
     last_good: Option<ActuatorCommand>,
     /// The last command seen at all (for tick ordering).
     last_seen_tick: Option<u64>,
     last_good_ns: u64,
     breach_streak: u32,
-    start_requested: bool,
+    /// When the pending start was requested (it expires).
+    start_requested_ns: Option<u64>,
+    start_refusal: StartRefusal,
+    /// Operator intents not yet applied, oldest first (an e-stop always first).
+    queue: [OperatorCommandKind; OPERATOR_QUEUE],
+    queue_len: usize,
+    operator_dropped: u32,
+    /// The driver's buttons of the last input and that input's publisher sequence: an
+    /// edge counts only between consecutive inputs of one publisher.
+    last_buttons: Option<(u32, u32)>,
+    /// The PLC as plc-udp last reported it (state while the link is live, actual
+    /// strokes); `None` until the first status (replays and benches have no PLC).
+    plc: Option<PlcStatus>,
+    /// An operator reset is being carried to a PLC that still reports e-stop or fault.
+    reset_pending: bool,
     soft_start_from_m: [f64; MAX_ACTUATORS],
     soft_start_elapsed_s: f64,
     last_step_ns: Option<u64>,
@@ -135,8 +168,14 @@ pub struct WatchdogOutput {
 }
 
 impl Watchdog {
-    /// A watchdog for the configured rig, parked at the middle.
-    pub fn new(params: &WatchdogParams, platform: &PlatformParams, tick_period_s: f64) -> Self {
+    /// A watchdog for the configured rig, parked at the middle. Fails when the rig's
+    /// geometry has no forward kinematics at the middle (the config check refuses such a
+    /// rig before anything starts).
+    pub fn new(
+        params: &WatchdogParams,
+        platform: &PlatformParams,
+        tick_period_s: f64,
+    ) -> Result<Self, IkError> {
         let middle_m = platform.stroke_middle_m();
         let limits = Limits {
             actuator_count: platform.actuator_count().min(MAX_ACTUATORS),
@@ -148,9 +187,12 @@ impl Watchdog {
             speed_m_s: params.max_stroke_speed_m_s,
             acceleration_m_s2: params.max_stroke_acceleration_m_s2,
             jerk_m_s3: params.max_stroke_jerk_m_s3,
-            tilt_rad: params.max_tilt_rad(),
-            roll_rate_rad_s: params.max_roll_rate_deg_s.to_radians(),
-            pitch_rate_rad_s: params.max_pitch_rate_deg_s.to_radians(),
+            attitude: AttitudeLimits {
+                tilt_rad: params.max_tilt_rad(),
+                roll_rate_rad_s: params.max_roll_rate_deg_s.to_radians(),
+                pitch_rate_rad_s: params.max_pitch_rate_deg_s.to_radians(),
+                tilt_acceleration_rad_s2: params.max_tilt_acceleration_deg_s2.to_radians(),
+            },
             stale_ns: (params.stale_after_ms * 1e6) as u64,
             park_after_stale_ns: (params.park_after_stale_ms * 1e6) as u64,
             persistent_breaches: params.persistent_breach_commands,
@@ -158,13 +200,26 @@ impl Watchdog {
             soft_start_s: params.soft_start_s,
             parking_speed_m_s: params.parking_speed_m_s,
             driver_input_stale_ns: (params.driver_input_stale_ms * 1e6) as u64,
+            start_request_ns: (params.start_request_timeout_ms * 1e6) as u64,
+            start_plc_tolerance_m: params.start_plc_tolerance_m,
         };
         let mut axes = [Axis::default(); MAX_ACTUATORS];
         for axis in axes.iter_mut().take(limits.actuator_count) {
             axis.position_m = middle_m;
         }
-        Self {
+        let mut path_attitude = Attitude::new(platform)?;
+        let path_state = path_attitude.solve(&[middle_m; MAX_ACTUATORS]);
+        if path_state.is_none() {
+            return Err(IkError::FkNotConverged {
+                iterations: 0,
+                residual_m: f64::NAN,
+            });
+        }
+        Ok(Self {
             limits,
+            path_attitude,
+            path_state,
+            command_attitude: Attitude::new(platform)?,
             tick_period_s,
             state: WatchdogState::Parked,
             previous_state: WatchdogState::Parked,
@@ -175,7 +230,14 @@ impl Watchdog {
             last_seen_tick: None,
             last_good_ns: 0,
             breach_streak: 0,
-            start_requested: false,
+            start_requested_ns: None,
+            start_refusal: StartRefusal::None,
+            queue: [OperatorCommandKind::Park; OPERATOR_QUEUE],
+            queue_len: 0,
+            operator_dropped: 0,
+            last_buttons: None,
+            plc: None,
+            reset_pending: false,
             soft_start_from_m: [middle_m; MAX_ACTUATORS],
             soft_start_elapsed_s: 0.0,
             last_step_ns: None,
@@ -188,7 +250,12 @@ impl Watchdog {
             t_last_transition_ns: 0,
             last_header: SampleHeader::default(),
             driver_input_published_ns: None,
-        }
+        })
+    }
+
+    /// The attitude the approved strokes make now (forward kinematics).
+    pub fn approved_pose(&self) -> Option<Pose6> {
+        self.path_state.map(|state| state.pose)
     }
 
     /// The current state.
@@ -201,15 +268,92 @@ impl Watchdog {
         self.limit_hits[kind.code() as usize]
     }
 
-    /// A driver input was published at `published_ns` (its header's `t_publish_ns`). The
-    /// shell calls this for every driver input it takes off its subscriber; from the first
-    /// one on, the newest must stay younger than `watchdog.driver_input_stale_ms` while
-    /// soft-starting or active, else the watchdog faults ([`LimitKind::DriverInputStale`]).
-    pub fn note_driver_input(&mut self, published_ns: u64) {
+    /// A driver input arrived (the shell calls this for every one it takes off its
+    /// subscriber). From the first one on, the newest must stay younger than
+    /// `watchdog.driver_input_stale_ms` (by its publish time) while soft-starting or
+    /// active, else the watchdog faults ([`LimitKind::DriverInputStale`]).
+    ///
+    /// Rising edges of its buttons are operator intents (e-stop first). An edge counts
+    /// only against the previous input of the same publisher (its header sequence one
+    /// less): a restarted input process, or a second publisher, whose first input holds
+    /// START does not start motion by itself.
+    pub fn note_driver_input(&mut self, input: &DriverInput) {
+        let published_ns = input.header.t_publish_ns;
         let newest = self
             .driver_input_published_ns
             .map_or(published_ns, |n| n.max(published_ns));
         self.driver_input_published_ns = Some(newest);
+        let sequence = input.header.sequence;
+        let pressed = match self.last_buttons {
+            Some((previous, last_sequence)) if sequence == last_sequence.wrapping_add(1) => {
+                input.buttons & !previous
+            }
+            _ => 0,
+        };
+        self.last_buttons = Some((input.buttons, sequence));
+        for (bit, kind) in [
+            (buttons::ESTOP, OperatorCommandKind::EStop),
+            (buttons::PARK, OperatorCommandKind::Park),
+            (buttons::RESET, OperatorCommandKind::Reset),
+            (buttons::START, OperatorCommandKind::Start),
+        ] {
+            if pressed & bit != 0 {
+                self.push_operator(kind);
+            }
+        }
+    }
+
+    /// Queue an operator command (from the operator, the supervisor or a button edge);
+    /// applied at the next step in arrival order. An e-stop is never lost: it supersedes
+    /// whatever was queued before it (a start or reset that arrived earlier can never
+    /// release it), it stays first, and the commands after it wait for the step after the
+    /// one that applies it (so the e-stop always goes out). When the queue is full, the
+    /// oldest other command is dropped and counted.
+    pub fn push_operator(&mut self, kind: OperatorCommandKind) {
+        if kind == OperatorCommandKind::EStop {
+            self.queue[0] = kind;
+            self.queue_len = 1;
+            return;
+        }
+        if self.queue_len == OPERATOR_QUEUE {
+            let keep = usize::from(self.queue[0] == OperatorCommandKind::EStop);
+            self.queue.copy_within(keep + 1.., keep);
+            self.queue_len -= 1;
+            self.operator_dropped = self.operator_dropped.saturating_add(1);
+        }
+        self.queue[self.queue_len] = kind;
+        self.queue_len += 1;
+    }
+
+    /// The PLC's status as plc-udp published it: its state counts while the link is live
+    /// (a lost or silent link is a PLC that does not follow), its actual strokes decide
+    /// whether a start is allowed and where the soft start begins.
+    pub fn note_plc_status(&mut self, status: &PlcStatus) {
+        self.plc = Some(*status);
+    }
+
+    /// True while operator commands wait for the next step (the shell then steps at
+    /// once instead of waiting for its clock).
+    pub fn operator_pending(&self) -> bool {
+        self.queue_len > 0
+    }
+
+    fn plc_state(&self) -> Option<PlcState> {
+        self.plc.as_ref().map(plc_state_from_status)
+    }
+
+    fn apply_queued_operator(&mut self, now_ns: u64) {
+        let mut applied = 0;
+        while applied < self.queue_len {
+            let kind = self.queue[applied];
+            applied += 1;
+            self.apply_operator(now_ns, kind);
+            if kind == OperatorCommandKind::EStop {
+                break;
+            }
+        }
+        self.queue.copy_within(applied.., 0);
+        self.queue_len -= applied;
     }
 
     /// One step at monotonic time `now_ns`: an operator command if one arrived, the newest
@@ -220,7 +364,7 @@ impl Watchdog {
         now_ns: u64,
         operator: Option<OperatorCommandKind>,
         command: Option<&ActuatorCommand>,
-        plc_state: Option<PlcState>,
+        plc: Option<&PlcStatus>,
     ) -> WatchdogOutput {
         let gap_ns = match self.last_step_ns {
             Some(last) => now_ns.saturating_sub(last),
@@ -256,10 +400,14 @@ impl Watchdog {
         let dt_s = covered_s / f64::from(substeps);
         self.last_step_ns = Some(now_ns);
 
-        if let Some(kind) = operator {
-            self.apply_operator(now_ns, kind);
+        if let Some(status) = plc {
+            self.note_plc_status(status);
         }
-        self.check_plc(now_ns, plc_state);
+        if let Some(kind) = operator {
+            self.push_operator(kind);
+        }
+        self.apply_queued_operator(now_ns);
+        self.check_plc(now_ns);
 
         match command {
             Some(command) => self.accept_command(now_ns, command),
@@ -286,13 +434,21 @@ impl Watchdog {
         match kind {
             OperatorCommandKind::Start => {
                 if self.state == WatchdogState::Parked {
-                    self.start_requested = true;
+                    self.start_requested_ns = Some(now_ns);
+                    self.start_refusal = StartRefusal::None;
                     self.forget_upstream();
+                } else if self.state != WatchdogState::SoftStart
+                    && self.state != WatchdogState::Active
+                {
+                    self.start_refusal = StartRefusal::NotParked;
                 }
             }
             OperatorCommandKind::Park => {
-                self.start_requested = false;
-                if matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active) {
+                self.start_requested_ns = None;
+                if matches!(
+                    self.state,
+                    WatchdogState::SoftStart | WatchdogState::Active | WatchdogState::Stopped
+                ) {
                     self.transition(
                         now_ns,
                         WatchdogState::Parking,
@@ -301,7 +457,8 @@ impl Watchdog {
                 }
             }
             OperatorCommandKind::EStop => {
-                self.start_requested = false;
+                self.start_requested_ns = None;
+                self.reset_pending = false;
                 if self.state != WatchdogState::EStop {
                     self.transition(now_ns, WatchdogState::EStop, TransitionReason::EStopCommand);
                 }
@@ -311,11 +468,15 @@ impl Watchdog {
                     self.fault_limit = None;
                     self.breach_streak = 0;
                     self.forget_upstream();
+                    // A reset never starts motion: at the middle it is parked, elsewhere
+                    // it stays still until a park command. A PLC in e-stop or fault is
+                    // told to leave it by the reset mode, never by anything else.
                     let next = if self.at_middle() {
                         WatchdogState::Parked
                     } else {
-                        WatchdogState::Parking
+                        WatchdogState::Stopped
                     };
+                    self.reset_pending = true;
                     self.transition(now_ns, next, TransitionReason::Reset);
                 }
             }
@@ -415,23 +576,46 @@ impl Watchdog {
                 .any(|s| *s < limits.stroke_min_m || *s > limits.stroke_max_m);
             hit(&mut self.limit_hits, LimitKind::Stroke, gross);
         }
-        let tilt = pose.roll_rad.abs().max(pose.pitch_rad.abs());
-        if tilt > limits.tilt_rad {
-            hit(
-                &mut self.limit_hits,
-                LimitKind::Tilt,
-                tilt > limits.gross_factor * limits.tilt_rad,
-            );
-        }
-        let roll_ratio = rate.roll_rad_s.abs() / limits.roll_rate_rad_s;
-        let pitch_ratio = rate.pitch_rad_s.abs() / limits.pitch_rate_rad_s;
-        let rate_ratio = roll_ratio.max(pitch_ratio);
-        if rate_ratio > 1.0 {
-            hit(
-                &mut self.limit_hits,
-                LimitKind::TiltRate,
-                rate_ratio > limits.gross_factor,
-            );
+        // Tilt and tilt rate of what the strokes make, not of what the command reports;
+        // a reported pose that the strokes do not make is a breach of its own.
+        let limits_attitude = limits.attitude;
+        match self.command_attitude.solve(strokes) {
+            Some(state) => {
+                let tilt = state.tilt_rad();
+                if tilt > limits_attitude.tilt_rad {
+                    hit(
+                        &mut self.limit_hits,
+                        LimitKind::Tilt,
+                        tilt > limits.gross_factor * limits_attitude.tilt_rad,
+                    );
+                }
+                match self.command_attitude.tilt_rate(&state, velocities) {
+                    Some(made) => {
+                        let rate_ratio = (made.roll_rad_s.abs() / limits_attitude.roll_rate_rad_s)
+                            .max(made.pitch_rad_s.abs() / limits_attitude.pitch_rate_rad_s);
+                        if rate_ratio > 1.0 {
+                            hit(
+                                &mut self.limit_hits,
+                                LimitKind::TiltRate,
+                                rate_ratio > limits.gross_factor,
+                            );
+                        }
+                    }
+                    None => hit(&mut self.limit_hits, LimitKind::Unreachable, true),
+                }
+                let mismatch = ((pose.roll_rad - state.pose.roll_rad).abs() / POSE_MISMATCH_RAD)
+                    .max((pose.pitch_rad - state.pose.pitch_rad).abs() / POSE_MISMATCH_RAD)
+                    .max((pose.heave_m - state.pose.heave_m).abs() / POSE_MISMATCH_M);
+                if mismatch > 1.0 {
+                    hit(
+                        &mut self.limit_hits,
+                        LimitKind::PoseMismatch,
+                        mismatch > 10.0,
+                    );
+                }
+            }
+            // Strokes that make no pose of this rig.
+            None => hit(&mut self.limit_hits, LimitKind::Unreachable, true),
         }
         let speed = velocities.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         if speed > limits.speed_m_s {
@@ -483,21 +667,38 @@ impl Watchdog {
         self.last_good.is_some() && now_ns.saturating_sub(self.last_good_ns) <= self.limits.stale_ns
     }
 
-    /// The PLC must follow while the watchdog drives: a PLC fault or e-stop faults at once;
-    /// a PLC that keeps parking (or parked, or off) for longer than
-    /// [`PLC_NOT_FOLLOWING_NS`] — plc-udp told it to park after a silence, or it timed out
-    /// by itself — faults too, so the watchdog parks its own path instead of driving a
-    /// platform that no longer follows.
-    fn check_plc(&mut self, now_ns: u64, plc_state: Option<PlcState>) {
+    /// The PLC's own e-stop is an e-stop here, in every state, and its fault a fault: the
+    /// watchdog then never sends anything but e-stop (or park) to it, so only an
+    /// operator reset can clear either (ISO 13850: the host must not release it). While
+    /// the watchdog drives, a PLC that keeps parking (or parked, or off) for longer than
+    /// [`PLC_NOT_FOLLOWING_NS`] — plc-udp told it to park after a silence, or it timed
+    /// out by itself — faults too, so the watchdog parks its own path instead of driving
+    /// a platform that no longer follows.
+    fn check_plc(&mut self, now_ns: u64) {
+        let plc_state = self.plc_state();
+        if self.reset_pending && !matches!(plc_state, Some(PlcState::EStop | PlcState::Fault)) {
+            self.reset_pending = false;
+        }
+        match plc_state {
+            Some(PlcState::EStop) if !self.reset_pending && self.state != WatchdogState::EStop => {
+                self.start_requested_ns = None;
+                self.transition(now_ns, WatchdogState::EStop, TransitionReason::PlcEStop);
+            }
+            Some(PlcState::Fault)
+                if !self.reset_pending
+                    && !matches!(self.state, WatchdogState::Fault | WatchdogState::EStop) =>
+            {
+                self.start_requested_ns = None;
+                self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcFault);
+            }
+            _ => {}
+        }
         let live = matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active);
         if !live {
             self.plc_not_following_since_ns = None;
             return;
         }
         match plc_state {
-            Some(PlcState::Fault | PlcState::EStop) => {
-                self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcFault);
-            }
             Some(PlcState::Parking | PlcState::Parked | PlcState::Off) => {
                 let since = *self.plc_not_following_since_ns.get_or_insert(now_ns);
                 if now_ns.saturating_sub(since) > PLC_NOT_FOLLOWING_NS {
@@ -505,8 +706,34 @@ impl Watchdog {
                     self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcFault);
                 }
             }
-            Some(PlcState::Active) | None => self.plc_not_following_since_ns = None,
+            _ => self.plc_not_following_since_ns = None,
         }
+    }
+
+    /// Whether a pending start may begin now: a fresh command, and a PLC that reports
+    /// parked with its actual strokes at the middle (when a PLC is known: replays and
+    /// benches run without one). Records why not.
+    fn start_allowed(&mut self, fresh: bool) -> bool {
+        if let Some(status) = &self.plc {
+            if plc_state_from_status(status) != PlcState::Parked {
+                self.start_refusal = StartRefusal::PlcNotParked;
+                return false;
+            }
+            let n = self.limits.actuator_count;
+            let off_middle = status.actual_stroke_m[..n]
+                .iter()
+                .any(|s| (s - self.limits.middle_m).abs() > self.limits.start_plc_tolerance_m);
+            if off_middle {
+                self.start_refusal = StartRefusal::PlcNotAtMiddle;
+                return false;
+            }
+        }
+        if !fresh {
+            self.start_refusal = StartRefusal::Expired;
+            return false;
+        }
+        self.start_refusal = StartRefusal::None;
+        true
     }
 
     fn check_freshness(&mut self, now_ns: u64) {
@@ -564,19 +791,34 @@ impl Watchdog {
     fn advance_state(&mut self, now_ns: u64, dt_s: f64) {
         let n = self.limits.actuator_count;
         let fresh = self.fresh(now_ns);
-        if self.state == WatchdogState::Parked && self.start_requested && fresh {
-            self.start_requested = false;
-            self.transition(
-                now_ns,
-                WatchdogState::SoftStart,
-                TransitionReason::StartCommand,
-            );
+        if let Some(requested_ns) = self.start_requested_ns {
+            if self.state != WatchdogState::Parked {
+                self.start_requested_ns = None;
+            } else if self.start_allowed(fresh) {
+                self.start_requested_ns = None;
+                // The soft start begins where the PLC reports the actuators are (within
+                // the start tolerance of the middle, so within one step of the path).
+                if let Some(status) = self.plc {
+                    for i in 0..n {
+                        self.axes[i].position_m = status.actual_stroke_m[i];
+                    }
+                    self.path_state = self.path_attitude.solve(&status.actual_stroke_m[..n]);
+                }
+                self.transition(
+                    now_ns,
+                    WatchdogState::SoftStart,
+                    TransitionReason::StartCommand,
+                );
+            } else if now_ns.saturating_sub(requested_ns) > self.limits.start_request_ns {
+                // Too late: dropped, with the last reason kept in the status.
+                self.start_requested_ns = None;
+            }
         }
         let mut target = [self.limits.middle_m; MAX_ACTUATORS];
         let mut feed_forward = [0.0; MAX_ACTUATORS];
         let mut speed_limit = self.limits.speed_m_s;
         match self.state {
-            WatchdogState::EStop => {
+            WatchdogState::EStop | WatchdogState::Stopped => {
                 // Hold: the path decelerates to rest where it is (the PLC drives off).
                 for i in 0..n {
                     target[i] = self.axes[i].position_m;
@@ -616,28 +858,121 @@ impl Watchdog {
                 }
             }
         }
+        let limits = self.limits;
+        let mut wanted_m_s = [0.0; MAX_ACTUATORS];
         for i in 0..n {
-            let target_m = target[i].clamp(self.limits.stroke_low_m, self.limits.stroke_high_m);
-            self.axes[i] = follow(
-                self.axes[i],
+            let target_m = target[i].clamp(limits.stroke_low_m, limits.stroke_high_m);
+            wanted_m_s[i] = wanted_velocity(
+                &self.axes[i],
                 target_m,
                 feed_forward[i],
                 speed_limit,
-                &self.limits,
+                &limits,
                 dt_s,
             );
         }
+        // The roll and pitch rates the path wants are limited on the strokes' own
+        // attitude; the speed and margin caps hold again after that change.
+        if let Some(state) = &self.path_state {
+            if self
+                .path_attitude
+                .limit_wanted(state, &limits.attitude, &mut wanted_m_s)
+            {
+                for i in 0..n {
+                    wanted_m_s[i] =
+                        cap_velocity(&self.axes[i], wanted_m_s[i], speed_limit, &limits);
+                }
+            }
+        }
+        let previous = self.axes;
+        for i in 0..n {
+            self.axes[i] = track(self.axes[i], wanted_m_s[i], &limits, dt_s);
+        }
+        self.verify_attitude(&previous, dt_s);
         if matches!(self.state, WatchdogState::Parking) && self.at_middle() {
             self.transition(now_ns, WatchdogState::Parked, TransitionReason::ParkDone);
         }
     }
 
+    /// The new path strokes must keep the tilt and the roll and pitch rates (finite
+    /// differences of forward kinematics) within the limits. The wanted-velocity limit
+    /// before the step nearly always ensures it; when it did not (the axes lagged, or the
+    /// strokes have no pose), the step is shortened, by bisection along the straight
+    /// line from the previous strokes, to the longest part that holds, and the fallback
+    /// is counted ([`LimitKind::PathAttitude`]). The tilt limits win over the stroke
+    /// acceleration limit there.
+    fn verify_attitude(&mut self, previous: &[Axis; MAX_ACTUATORS], dt_s: f64) {
+        let n = self.limits.actuator_count;
+        let limits = self.limits.attitude;
+        let mut strokes = [0.0; MAX_ACTUATORS];
+        for i in 0..n {
+            strokes[i] = self.axes[i].position_m;
+        }
+        let Some(from) = self.path_state else {
+            // No attitude to start from (cannot happen after a successful `new`).
+            self.path_state = self.path_attitude.solve(&strokes[..n]);
+            return;
+        };
+        if let Some(to) = self.path_attitude.solve(&strokes[..n]) {
+            if Attitude::step_within(&from, &to, dt_s, &limits) {
+                self.path_state = Some(to);
+                return;
+            }
+        }
+        self.limit_hits[LimitKind::PathAttitude.code() as usize] += 1;
+        let mut good = (0.0, from);
+        let mut bad = 1.0;
+        let mut candidate = [0.0; MAX_ACTUATORS];
+        for _ in 0..ATTITUDE_BISECTIONS {
+            let mid = 0.5 * (good.0 + bad);
+            for i in 0..n {
+                candidate[i] = previous[i].position_m + mid * (strokes[i] - previous[i].position_m);
+            }
+            match self.path_attitude.solve(&candidate[..n]) {
+                Some(state) if Attitude::step_within(&from, &state, dt_s, &limits) => {
+                    good = (mid, state);
+                }
+                _ => bad = mid,
+            }
+        }
+        let (fraction, state) = good;
+        for i in 0..n {
+            let position_m =
+                previous[i].position_m + fraction * (strokes[i] - previous[i].position_m);
+            let velocity_m_s = (position_m - previous[i].position_m) / dt_s;
+            self.axes[i] = Axis {
+                position_m,
+                velocity_m_s,
+                acceleration_m_s2: (velocity_m_s - previous[i].velocity_m_s) / dt_s,
+            };
+        }
+        self.path_state = Some(state);
+    }
+
     fn output(&self, now_ns: u64, t_origin_ns: u64) -> WatchdogOutput {
         let n = self.limits.actuator_count;
         let mode = match self.state {
+            _ if self.reset_pending => SetpointMode::Reset,
             WatchdogState::Parked => SetpointMode::Park,
             WatchdogState::EStop => SetpointMode::EStop,
-            WatchdogState::Fault if self.at_middle() => SetpointMode::Park,
+            WatchdogState::Stopped => SetpointMode::Hold,
+            // A PLC in its own fault is never sent active: it gets park (which it ignores
+            // until the operator's reset), and the path parks meanwhile.
+            WatchdogState::Fault
+                if self.at_middle() || self.plc_state() == Some(PlcState::Fault) =>
+            {
+                SetpointMode::Park
+            }
+            // A PLC that is not following (off after a reset, parking or parked) parks
+            // by itself; active setpoints would have to start from its actual strokes.
+            WatchdogState::Parking
+                if matches!(
+                    self.plc_state(),
+                    Some(PlcState::Off | PlcState::Parking | PlcState::Parked)
+                ) =>
+            {
+                SetpointMode::Park
+            }
             _ => SetpointMode::Active,
         };
         let mut setpoint = ApprovedSetpoint {
@@ -665,28 +1000,52 @@ impl Watchdog {
             previous_state: self.previous_state.code(),
             reason: self.reason.code(),
             fault_limit: self.fault_limit.map_or(u32::MAX, LimitKind::code),
+            start_refusal: self.start_refusal.code(),
+            operator_commands_dropped: self.operator_dropped,
         };
         WatchdogOutput { setpoint, status }
     }
 }
 
-/// One step of a speed-, acceleration- and jerk-limited follower toward `target_m` with
-/// velocity feed-forward. The speed command is capped by the stopping distance at the
-/// acceleration limit so the path brakes in time instead of overshooting.
-fn follow(
-    axis: Axis,
+/// The speed one axis of the path wants toward `target_m` with velocity feed-forward:
+/// a position correction capped by the stopping distance at the acceleration limit (so
+/// the path brakes in time instead of overshooting), then [`cap_velocity`].
+fn wanted_velocity(
+    axis: &Axis,
     target_m: f64,
     feed_forward_m_s: f64,
     speed_limit_m_s: f64,
     limits: &Limits,
     dt_s: f64,
-) -> Axis {
+) -> f64 {
     // Error against where feed-forward alone would take the axis this step, so that a
     // smoothly moving target is met at its current sample, not one step ahead or behind.
     let error_m = target_m - axis.position_m - feed_forward_m_s * dt_s;
     let braking_m_s = (2.0 * BRAKING_FRACTION * limits.acceleration_m_s2 * error_m.abs()).sqrt();
     let correction_m_s = (FOLLOW_GAIN_1_S * error_m).clamp(-braking_m_s, braking_m_s);
-    let wanted_m_s = (feed_forward_m_s + correction_m_s).clamp(-speed_limit_m_s, speed_limit_m_s);
+    cap_velocity(
+        axis,
+        feed_forward_m_s + correction_m_s,
+        speed_limit_m_s,
+        limits,
+    )
+}
+
+/// The speed limit, and the stroke margins as the same braking law: toward a margin the
+/// axis never goes faster than it can stop before it (at [`BRAKING_FRACTION`] of the
+/// acceleration limit, which leaves room for the jerk limit's build-up). So a command
+/// that cruises into the margin, goes stale or faults there is followed by a path that
+/// brakes, never by one that stops dead at the margin.
+fn cap_velocity(axis: &Axis, wanted_m_s: f64, speed_limit_m_s: f64, limits: &Limits) -> f64 {
+    let braking =
+        |room_m: f64| (2.0 * BRAKING_FRACTION * limits.acceleration_m_s2 * room_m.max(0.0)).sqrt();
+    let up_m_s = braking(limits.stroke_high_m - axis.position_m).min(speed_limit_m_s);
+    let down_m_s = braking(axis.position_m - limits.stroke_low_m).min(speed_limit_m_s);
+    wanted_m_s.clamp(-down_m_s, up_m_s)
+}
+
+/// One step of the acceleration- and jerk-limited tracking of a wanted speed.
+fn track(axis: Axis, wanted_m_s: f64, limits: &Limits, dt_s: f64) -> Axis {
     // The same braking law one level down: the acceleration toward the wanted speed is
     // capped so that the jerk limit can bring it back to zero without overshooting it.
     let max_delta_a = limits.jerk_m_s3 * dt_s;

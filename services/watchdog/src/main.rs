@@ -3,6 +3,7 @@
 
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::Parser;
 use core::time::Duration;
 use efds_runtime::cli::{start_stage, StageArgs};
@@ -10,10 +11,10 @@ use efds_runtime::clock::monotonic_ns;
 use efds_runtime::heartbeat::HeartbeatSender;
 use efds_runtime::ports::SampleService;
 use efds_runtime::stats::LoopStats;
-use efds_watchdog::{plc_state_from_status, Watchdog};
+use efds_watchdog::Watchdog;
 use shared_types::{
-    buttons, ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
-    PlcState, PlcStatus, StageId, WatchdogStatus,
+    ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
+    PlcStatus, StageId, WatchdogStatus,
 };
 
 /// The EFDS safety watchdog (started by the supervisor).
@@ -22,22 +23,6 @@ use shared_types::{
 struct Args {
     #[command(flatten)]
     stage: StageArgs,
-}
-
-/// Operator intents from the driver's buttons, on their rising edges.
-fn button_commands(previous: u32, now: u32) -> Option<OperatorCommandKind> {
-    let pressed = now & !previous;
-    if pressed & buttons::ESTOP != 0 {
-        Some(OperatorCommandKind::EStop)
-    } else if pressed & buttons::PARK != 0 {
-        Some(OperatorCommandKind::Park)
-    } else if pressed & buttons::RESET != 0 {
-        Some(OperatorCommandKind::Reset)
-    } else if pressed & buttons::START != 0 {
-        Some(OperatorCommandKind::Start)
-    } else {
-        None
-    }
 }
 
 fn run() -> anyhow::Result<()> {
@@ -56,11 +41,11 @@ fn run() -> anyhow::Result<()> {
 
     let config = &context.config;
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
-    let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s());
+    let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s())
+        .context("the watchdog cannot judge this rig's attitude")?;
     let mut stats = LoopStats::new()?;
     let mut last_step_ns = 0u64;
-    let mut last_buttons = 0u32;
-    let mut plc_state: Option<PlcState> = None;
+    let mut unknown_operator_commands = 0u64;
     let mut last_tick = 0;
     heartbeat.maybe_send(monotonic_ns(), 0, &stats, true)?;
 
@@ -68,37 +53,35 @@ fn run() -> anyhow::Result<()> {
         // Woken by the IK; the 1 ms timeout (rounded up by epoll) is the fallback clock
         // that keeps the watchdog stepping when the chain upstream is silent.
         commands.wait(Duration::from_millis(1))?;
-        // At most one operator command per wake-up (they are rare; the rest stay queued
-        // in the subscriber's buffer for the next wake-up), so nothing here allocates.
-        let mut operator_command = None;
-        if let Some(sample) = operator.receive()? {
-            operator_command = OperatorCommandKind::from_code(sample.command);
+        // Every operator command and button edge goes into the core's queue (an e-stop
+        // first, never dropped); the next step applies them.
+        while let Some(sample) = operator.receive()? {
+            match OperatorCommandKind::from_code(sample.command) {
+                Some(kind) => watchdog.push_operator(kind),
+                None => {
+                    unknown_operator_commands += 1;
+                    if unknown_operator_commands.is_power_of_two() {
+                        eprintln!(
+                            "watchdog: refused operator command code {} (known: 0 start, 1 park, 2 e-stop, 3 reset); {unknown_operator_commands} refused so far",
+                            sample.command
+                        );
+                    }
+                }
+            }
         }
         operator.clear_notifications()?;
         while let Some(input) = driver.receive()? {
-            watchdog.note_driver_input(input.header.t_publish_ns);
-            if operator_command.is_none() {
-                operator_command = button_commands(last_buttons, input.buttons);
-            }
-            last_buttons = input.buttons;
+            watchdog.note_driver_input(&input);
         }
         driver.clear_notifications()?;
         if let Some(latest) = plc.receive_latest()? {
-            // Only a live link tells the PLC's state; a lost or silent link is a PLC that
-            // does not follow (None only until plc-udp's first status sample).
-            plc_state = Some(plc_state_from_status(&latest));
+            watchdog.note_plc_status(&latest);
         }
         plc.clear_notifications()?;
-
         let mut stepped = false;
         while let Some(command) = commands.receive()? {
             let started_ns = monotonic_ns();
-            let mut output = watchdog.step(
-                started_ns,
-                operator_command.take(),
-                Some(&command),
-                plc_state,
-            );
+            let mut output = watchdog.step(started_ns, None, Some(&command), None);
             // The hop from the IK to the watchdog travels with the setpoint.
             output.setpoint.header.t_input_publish_ns = command.header.t_publish_ns;
             output.setpoint.header.t_input_receive_ns = started_ns;
@@ -113,10 +96,10 @@ fn run() -> anyhow::Result<()> {
             stepped = true;
         }
         let now_ns = monotonic_ns();
-        if operator_command.is_some()
+        if watchdog.operator_pending()
             || (!stepped && now_ns.saturating_sub(last_step_ns) >= period_ns)
         {
-            let output = watchdog.step(now_ns, operator_command.take(), None, plc_state);
+            let output = watchdog.step(now_ns, None, None, None);
             approved.publish(output.setpoint)?;
             status.publish(output.status)?;
             last_step_ns = now_ns;

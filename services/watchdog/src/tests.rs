@@ -1,10 +1,11 @@
 use super::*;
+use shared_types::StartRefusal;
 
 const PERIOD_NS: u64 = 1_000_000;
 const DT_S: f64 = 1e-3;
 
 fn watchdog() -> Watchdog {
-    Watchdog::new(&WatchdogParams::default(), &PlatformParams::default(), DT_S)
+    Watchdog::new(&WatchdogParams::default(), &PlatformParams::default(), DT_S).unwrap()
 }
 
 fn command(tick: u64, strokes_m: [f64; 3], velocities_m_s: [f64; 3]) -> ActuatorCommand {
@@ -17,7 +18,75 @@ fn command(tick: u64, strokes_m: [f64; 3], velocities_m_s: [f64; 3]) -> Actuator
     command.header.t_origin_ns = tick * PERIOD_NS;
     command.stroke_m[..3].copy_from_slice(&strokes_m);
     command.stroke_velocity_m_s[..3].copy_from_slice(&velocities_m_s);
+    // A consistent command reports the pose its strokes make, as the IK does.
+    thread_local! {
+        static FK: std::cell::RefCell<efds_ik::Ik> =
+            std::cell::RefCell::new(efds_ik::Ik::new(&PlatformParams::default()).unwrap());
+    }
+    if let Ok(solution) = FK.with(|ik| ik.borrow_mut().forward(&strokes_m)) {
+        command.pose = solution.pose;
+    }
     command
+}
+
+/// A live PLC link reporting `state` with the actuators at the middle.
+fn plc(state: PlcState) -> PlcStatus {
+    let mut status = PlcStatus {
+        link_state: PlcLinkState::Ok.code(),
+        plc_state: state.code(),
+        ..PlcStatus::default()
+    };
+    status.actual_stroke_m[..3].copy_from_slice(&[0.175; 3]);
+    status
+}
+
+/// A driver input published at `published_ns`, no buttons.
+fn driver_input(published_ns: u64) -> shared_types::DriverInput {
+    let mut input = shared_types::DriverInput::default();
+    input.header.t_publish_ns = published_ns;
+    input
+}
+
+/// The command the IK makes for a pose (heave m, roll and pitch rad) and its roll and
+/// pitch rates (rad/s): strokes and stroke velocities of the default rig.
+fn pose_command(
+    tick: u64,
+    roll_rad: f64,
+    pitch_rad: f64,
+    rates_rad_s: [f64; 2],
+) -> ActuatorCommand {
+    thread_local! {
+        static IK: std::cell::RefCell<efds_ik::Ik> =
+            std::cell::RefCell::new(efds_ik::Ik::new(&PlatformParams::default()).unwrap());
+    }
+    let pose = shared_types::Pose6 {
+        roll_rad,
+        pitch_rad,
+        ..shared_types::Pose6::default()
+    };
+    let rate = shared_types::PoseRate6 {
+        roll_rad_s: rates_rad_s[0],
+        pitch_rad_s: rates_rad_s[1],
+        ..shared_types::PoseRate6::default()
+    };
+    let solution = IK.with(|ik| ik.borrow_mut().solve(&pose, &rate)).unwrap();
+    let mut command = ActuatorCommand {
+        actuator_count: 3,
+        reachable: 1,
+        pose: solution.pose,
+        rate: solution.rate,
+        ..ActuatorCommand::default()
+    };
+    command.header.tick = tick;
+    command.header.t_origin_ns = tick * PERIOD_NS;
+    command.stroke_m[..3].copy_from_slice(&solution.stroke_m[..3]);
+    command.stroke_velocity_m_s[..3].copy_from_slice(&solution.stroke_velocity_m_s[..3]);
+    command
+}
+
+/// A still command at 6.99° roll (just inside the 7° limit).
+fn rolled_command(tick: u64) -> ActuatorCommand {
+    pose_command(tick, 6.99_f64.to_radians(), 0.0, [0.0; 2])
 }
 
 /// A smooth live command: 40 mm, 0.5 Hz sine around the middle on actuator 1.
@@ -36,6 +105,13 @@ struct PathJudge {
     max_speed: f64,
     max_accel: f64,
     max_jerk: f64,
+    /// Forward kinematics of the approved strokes (an instance of its own), the last
+    /// pose (roll, pitch), and the largest tilt and roll/pitch rates seen.
+    fk: efds_ik::Ik,
+    last_tilt: Option<(f64, f64)>,
+    max_tilt_rad: f64,
+    max_roll_rate_rad_s: f64,
+    max_pitch_rate_rad_s: f64,
     /// Time between the setpoints observed, s.
     dt_s: f64,
 }
@@ -51,6 +127,11 @@ impl PathJudge {
             max_speed: 0.0,
             max_accel: 0.0,
             max_jerk: 0.0,
+            fk: efds_ik::Ik::new(&PlatformParams::default()).unwrap(),
+            last_tilt: None,
+            max_tilt_rad: 0.0,
+            max_roll_rate_rad_s: 0.0,
+            max_pitch_rate_rad_s: 0.0,
             dt_s,
         }
     }
@@ -66,6 +147,23 @@ impl PathJudge {
             assert!((0.005 - 1e-12..=0.345 + 1e-12).contains(&value), "{value}");
         }
         self.previous.push(s);
+        let pose = self
+            .fk
+            .forward(&s)
+            .expect("approved strokes have a pose")
+            .pose;
+        self.max_tilt_rad = self
+            .max_tilt_rad
+            .max(pose.roll_rad.abs().max(pose.pitch_rad.abs()));
+        if let Some((roll, pitch)) = self.last_tilt {
+            self.max_roll_rate_rad_s = self
+                .max_roll_rate_rad_s
+                .max(((pose.roll_rad - roll) / self.dt_s).abs());
+            self.max_pitch_rate_rad_s = self
+                .max_pitch_rate_rad_s
+                .max(((pose.pitch_rad - pitch) / self.dt_s).abs());
+        }
+        self.last_tilt = Some((pose.roll_rad, pose.pitch_rad));
         let k = self.previous.len();
         for i in 0..3 {
             if k >= 2 {
@@ -104,6 +202,27 @@ impl PathJudge {
             self.max_jerk <= params.max_stroke_jerk_m_s3 + 1e-3,
             "{}",
             self.max_jerk
+        );
+        self.assert_attitude_within_limits();
+    }
+
+    /// Tilt and roll/pitch rates of the approved strokes (their forward kinematics).
+    fn assert_attitude_within_limits(&self) {
+        let params = WatchdogParams::default();
+        assert!(
+            self.max_tilt_rad <= params.max_tilt_rad() + 1e-9,
+            "tilt {:.3}°",
+            self.max_tilt_rad.to_degrees()
+        );
+        assert!(
+            self.max_roll_rate_rad_s <= params.max_roll_rate_deg_s.to_radians() + 1e-9,
+            "roll rate {:.2}°/s",
+            self.max_roll_rate_rad_s.to_degrees()
+        );
+        assert!(
+            self.max_pitch_rate_rad_s <= params.max_pitch_rate_deg_s.to_radians() + 1e-9,
+            "pitch rate {:.2}°/s",
+            self.max_pitch_rate_rad_s.to_degrees()
         );
     }
 }
@@ -229,12 +348,12 @@ fn out_of_range_stroke_and_huge_step_fault_and_the_path_stays_bounded() {
 #[test]
 fn a_persistent_mild_breach_faults_after_the_configured_count() {
     let mut wd = watchdog();
-    let mut tick = run_to_active(&mut wd);
+    let first_tick = active_on(&mut wd, rolled_command);
     let persistent = WatchdogParams::default().persistent_breach_commands as u64;
     for k in 1..=persistent {
-        tick += 1;
-        let mut cmd = sine_command(tick);
-        cmd.pose.roll_rad = 7.5_f64.to_radians(); // above 7°, below 1.5 × 7°
+        // Strokes at 7.05° roll: above 7°, below 1.5 × 7°.
+        let tick = first_tick + k;
+        let cmd = pose_command(tick, 7.05_f64.to_radians(), 0.0, [0.0; 2]);
         wd.step(tick * PERIOD_NS, None, Some(&cmd), None);
         if k < persistent {
             assert_eq!(wd.state(), WatchdogState::Active, "after {k}");
@@ -255,7 +374,7 @@ fn ticks_going_backwards_are_counted_and_ignored() {
 }
 
 #[test]
-fn e_stop_is_immediate_and_reset_returns_to_parked_via_parking() {
+fn e_stop_is_immediate_and_a_reset_leaves_the_platform_still_until_a_park() {
     let mut wd = watchdog();
     let tick = run_to_active(&mut wd);
     let out = wd.step(
@@ -266,16 +385,40 @@ fn e_stop_is_immediate_and_reset_returns_to_parked_via_parking() {
     );
     assert_eq!(out.setpoint.mode, SetpointMode::EStop.code());
     assert_eq!(wd.state(), WatchdogState::EStop);
-    wd.step(
-        (tick + 1) * PERIOD_NS,
+    for k in 1..500 {
+        wd.step((tick + k) * PERIOD_NS, None, None, None);
+    }
+    let held = wd.step(
+        (tick + 500) * PERIOD_NS,
         Some(OperatorCommandKind::Reset),
         None,
         None,
     );
-    for k in 2..20_000 {
-        wd.step((tick + k) * PERIOD_NS, None, None, None);
+    let mut judge = PathJudge::new();
+    for k in 501..3000 {
+        let out = wd.step((tick + k) * PERIOD_NS, None, None, None);
+        judge.observe(&out.setpoint);
+        assert_eq!(wd.state(), WatchdogState::Stopped);
+        assert_eq!(
+            out.setpoint.stroke_m, held.setpoint.stroke_m,
+            "a reset moves nothing"
+        );
+        assert_eq!(out.setpoint.mode, SetpointMode::Hold.code());
+    }
+    judge.observe(
+        &wd.step(
+            (tick + 3000) * PERIOD_NS,
+            Some(OperatorCommandKind::Park),
+            None,
+            None,
+        )
+        .setpoint,
+    );
+    for k in 3001..30_000 {
+        judge.observe(&wd.step((tick + k) * PERIOD_NS, None, None, None).setpoint);
     }
     assert_eq!(wd.state(), WatchdogState::Parked);
+    judge.assert_within_limits();
 }
 
 #[test]
@@ -310,7 +453,7 @@ fn park_command_returns_to_the_middle_and_reports_parked() {
 fn a_plc_fault_parks_the_platform() {
     let mut wd = watchdog();
     let tick = run_to_active(&mut wd);
-    wd.step(tick * PERIOD_NS, None, None, Some(PlcState::Fault));
+    wd.step(tick * PERIOD_NS, None, None, Some(&plc(PlcState::Fault)));
     assert_eq!(wd.state(), WatchdogState::Fault);
 }
 
@@ -365,7 +508,7 @@ fn a_plc_that_keeps_parking_while_driven_faults_after_the_grace_time() {
             tick * PERIOD_NS,
             None,
             Some(&sine_command(tick)),
-            Some(PlcState::Parking),
+            Some(&plc(PlcState::Parking)),
         );
     }
     assert_eq!(wd.state(), WatchdogState::Active);
@@ -375,7 +518,7 @@ fn a_plc_that_keeps_parking_while_driven_faults_after_the_grace_time() {
         tick * PERIOD_NS,
         None,
         Some(&sine_command(tick)),
-        Some(PlcState::Active),
+        Some(&plc(PlcState::Active)),
     );
     for _ in 0..100 {
         tick += 1;
@@ -383,7 +526,7 @@ fn a_plc_that_keeps_parking_while_driven_faults_after_the_grace_time() {
             tick * PERIOD_NS,
             None,
             Some(&sine_command(tick)),
-            Some(PlcState::Parked),
+            Some(&plc(PlcState::Parked)),
         );
     }
     assert_eq!(wd.state(), WatchdogState::Active);
@@ -395,7 +538,7 @@ fn a_plc_that_keeps_parking_while_driven_faults_after_the_grace_time() {
             tick * PERIOD_NS,
             None,
             Some(&sine_command(tick)),
-            Some(PlcState::Parked),
+            Some(&plc(PlcState::Parked)),
         ));
     }
     assert_eq!(wd.state(), WatchdogState::Fault);
@@ -412,12 +555,22 @@ fn still_command(tick: u64) -> ActuatorCommand {
 
 /// Run a watchdog with `params` to active on still commands; returns the next tick.
 fn still_to_active(wd: &mut Watchdog) -> u64 {
+    active_on(wd, still_command)
+}
+
+/// Run a watchdog to active on the commands `make` gives, then 500 ms more so that the
+/// path has arrived; returns the next tick.
+fn active_on(wd: &mut Watchdog, make: fn(u64) -> ActuatorCommand) -> u64 {
     wd.step(0, Some(OperatorCommandKind::Start), None, None);
     let mut tick = 1;
     while wd.state() != WatchdogState::Active {
-        wd.step(tick * PERIOD_NS, None, Some(&still_command(tick)), None);
+        wd.step(tick * PERIOD_NS, None, Some(&make(tick)), None);
         tick += 1;
         assert!(tick < 10_000);
+    }
+    for _ in 0..500 {
+        wd.step(tick * PERIOD_NS, None, Some(&make(tick)), None);
+        tick += 1;
     }
     tick
 }
@@ -442,6 +595,8 @@ struct Case {
     /// acceleration breach).
     gap_ms: u64,
     params: WatchdogParams,
+    /// The commands that bring it to active before the injection.
+    prelude: fn(u64) -> ActuatorCommand,
     make: fn(u64) -> ActuatorCommand,
 }
 
@@ -459,6 +614,7 @@ fn cases() -> Vec<Case> {
         also: None,
         gap_ms: 1,
         params: default(),
+        prelude: still_command,
         make,
     };
     vec![
@@ -495,26 +651,71 @@ fn cases() -> Vec<Case> {
             c.actuator_count = 2;
             c
         }),
-        case("tilt 7.5°", LimitKind::Tilt, false, |t| {
+        // Tilt is what the strokes make: from 6.99° roll, 7.05° is 0.5 mm of stroke away
+        // (no jump) and mildly above 7°; 11° is gross (and a jump).
+        Case {
+            name: "tilt 7.05°",
+            kind: LimitKind::Tilt,
+            gross: false,
+            also: None,
+            gap_ms: 1,
+            params: default(),
+            prelude: rolled_command,
+            make: |t| pose_command(t, 7.05_f64.to_radians(), 0.0, [0.0; 2]),
+        },
+        Case {
+            name: "tilt 11°",
+            kind: LimitKind::Tilt,
+            gross: true,
+            also: Some(LimitKind::Spike),
+            gap_ms: 1,
+            params: default(),
+            prelude: rolled_command,
+            make: |t| pose_command(t, 11.0_f64.to_radians(), 0.0, [0.0; 2]),
+        },
+        // Tilt rate is what the stroke velocities make (after 45 ms of silence, so that
+        // the step in velocity is no acceleration breach).
+        Case {
+            name: "roll rate 40°/s",
+            kind: LimitKind::TiltRate,
+            gross: false,
+            also: None,
+            gap_ms: 45,
+            params: default(),
+            prelude: still_command,
+            make: |t| pose_command(t, 0.0, 0.0, [40.0_f64.to_radians(), 0.0]),
+        },
+        Case {
+            name: "pitch rate 50°/s",
+            kind: LimitKind::TiltRate,
+            gross: true,
+            also: None,
+            gap_ms: 45,
+            params: default(),
+            prelude: still_command,
+            make: |t| pose_command(t, 0.0, 0.0, [0.0, (-50.0_f64).to_radians()]),
+        },
+        // A command that reports a tilt its strokes do not make (and one that reports a
+        // neutral pose while its strokes tilt: the foreign publisher of the safety review).
+        case("reported tilt only", LimitKind::PoseMismatch, true, |t| {
             let mut c = still_command(t);
             c.pose.roll_rad = 7.5_f64.to_radians();
             c
         }),
-        case("tilt 11°", LimitKind::Tilt, true, |t| {
-            let mut c = still_command(t);
-            c.pose.pitch_rad = (-11.0_f64).to_radians();
-            c
-        }),
-        case("roll rate 40°/s", LimitKind::TiltRate, false, |t| {
-            let mut c = still_command(t);
-            c.rate.roll_rad_s = 40.0_f64.to_radians();
-            c
-        }),
-        case("pitch rate 50°/s", LimitKind::TiltRate, true, |t| {
-            let mut c = still_command(t);
-            c.rate.pitch_rad_s = (-50.0_f64).to_radians();
-            c
-        }),
+        Case {
+            name: "neutral pose, tilted strokes",
+            kind: LimitKind::Tilt,
+            gross: true,
+            also: Some(LimitKind::PoseMismatch),
+            gap_ms: 1,
+            params: default(),
+            prelude: rolled_command,
+            make: |t| {
+                let mut c = pose_command(t, 7.05_f64.to_radians(), 0.0, [0.0; 2]);
+                c.pose = shared_types::Pose6::default();
+                c
+            },
+        },
         // 1 ms after the last good command, 1 m/s allows 1 mm (+0.1 mm tolerance).
         case("spike 1.3 mm", LimitKind::Spike, false, |t| {
             command(t, [0.175 + 0.0013, 0.175, 0.175], [0.0; 3])
@@ -542,7 +743,8 @@ fn cases() -> Vec<Case> {
             also: None,
             gap_ms: 45,
             params: fast(),
-            make: |t| command(t, [0.175; 3], [1.05, 0.0, 0.0]),
+            prelude: still_command,
+            make: |t| command(t, [0.175; 3], [1.05; 3]), // heave: no tilt rate
         },
         Case {
             name: "speed 1.6",
@@ -551,7 +753,8 @@ fn cases() -> Vec<Case> {
             also: None,
             gap_ms: 45,
             params: fast(),
-            make: |t| command(t, [0.175; 3], [0.0, -1.6, 0.0]),
+            prelude: still_command,
+            make: |t| command(t, [0.175; 3], [-1.6; 3]),
         },
         // A margin of 174.5 mm leaves [174.5, 175.5] mm: 175.8 mm is in the margin (mild)
         // and 0.8 mm from the last command at 175 mm (no jump).
@@ -565,6 +768,7 @@ fn cases() -> Vec<Case> {
                 stroke_margin_m: 0.1745,
                 ..WatchdogParams::default()
             },
+            prelude: still_command,
             make: |t| command(t, [0.1758, 0.175, 0.175], [0.0; 3]),
         },
         Case {
@@ -574,7 +778,8 @@ fn cases() -> Vec<Case> {
             also: Some(LimitKind::Spike),
             gap_ms: 1,
             params: default(),
-            make: |t| command(t, [0.175, 0.175, 0.3508], [0.0; 3]),
+            prelude: still_command,
+            make: |t| command(t, [0.3508; 3], [0.0; 3]),
         },
     ]
 }
@@ -582,8 +787,8 @@ fn cases() -> Vec<Case> {
 #[test]
 fn every_limit_is_counted_by_kind_and_a_gross_breach_faults_at_once() {
     for case in cases() {
-        let mut wd = Watchdog::new(&case.params, &PlatformParams::default(), DT_S);
-        let mut tick = still_to_active(&mut wd);
+        let mut wd = Watchdog::new(&case.params, &PlatformParams::default(), DT_S).unwrap();
+        let mut tick = active_on(&mut wd, case.prelude);
         assert_eq!(hits(&wd), vec![], "{}: before the injection", case.name);
         assert_eq!(wd.state(), WatchdogState::Active, "{}", case.name);
         for _ in 1..case.gap_ms {
@@ -622,8 +827,8 @@ fn every_mild_breach_that_persists_becomes_a_fault_of_its_kind() {
         if matches!(case.kind, LimitKind::Spike | LimitKind::StrokeAcceleration) {
             continue;
         }
-        let mut wd = Watchdog::new(&case.params, &PlatformParams::default(), DT_S);
-        let first_tick = still_to_active(&mut wd);
+        let mut wd = Watchdog::new(&case.params, &PlatformParams::default(), DT_S).unwrap();
+        let first_tick = active_on(&mut wd, case.prelude);
         let persistent = u64::from(case.params.persistent_breach_commands);
         let mut faulted_after = None;
         for k in 1..=persistent + 5 {
@@ -662,34 +867,37 @@ fn a_good_command_between_mild_breaches_restarts_the_persistence_count() {
 
 #[test]
 fn roll_and_pitch_rate_limits_are_separate() {
+    // A high acceleration limit and 45 ms between the commands: the steps in stroke
+    // velocity are no acceleration breach, only the rates are judged.
     let params = WatchdogParams {
         max_roll_rate_deg_s: 20.0,
         max_pitch_rate_deg_s: 60.0,
+        max_stroke_acceleration_m_s2: 100.0,
+        park_after_stale_ms: 500.0,
         ..WatchdogParams::default()
     };
-    let mut wd = Watchdog::new(&params, &PlatformParams::default(), DT_S);
+    let mut wd = Watchdog::new(&params, &PlatformParams::default(), DT_S).unwrap();
     let mut tick = still_to_active(&mut wd);
+    let mut inject = |wd: &mut Watchdog, rates: [f64; 2]| {
+        for _ in 1..45 {
+            wd.step(tick * PERIOD_NS, None, None, None);
+            tick += 1;
+        }
+        let command = pose_command(tick, 0.0, 0.0, rates.map(f64::to_radians));
+        let out = wd.step(tick * PERIOD_NS, None, Some(&command), None);
+        tick += 1;
+        out
+    };
     // 25 °/s: above the roll limit, below the pitch limit.
-    let mut pitching = still_command(tick);
-    pitching.rate.pitch_rad_s = 25.0_f64.to_radians();
-    wd.step(tick * PERIOD_NS, None, Some(&pitching), None);
+    inject(&mut wd, [0.0, 25.0]);
     assert_eq!(wd.limit_hits(LimitKind::TiltRate), 0);
-    tick += 1;
-    let mut rolling = still_command(tick);
-    rolling.rate.roll_rad_s = 25.0_f64.to_radians();
-    wd.step(tick * PERIOD_NS, None, Some(&rolling), None);
+    inject(&mut wd, [25.0, 0.0]);
     assert_eq!(wd.limit_hits(LimitKind::TiltRate), 1);
     assert_eq!(wd.state(), WatchdogState::Active);
     // 31 °/s roll is beyond 1.5 × 20 °/s: gross, while 85 °/s pitch (< 1.5 × 60) is not.
-    tick += 1;
-    let mut pitching = still_command(tick);
-    pitching.rate.pitch_rad_s = 85.0_f64.to_radians();
-    wd.step(tick * PERIOD_NS, None, Some(&pitching), None);
+    inject(&mut wd, [0.0, 85.0]);
     assert_eq!(wd.state(), WatchdogState::Active);
-    tick += 1;
-    let mut rolling = still_command(tick);
-    rolling.rate.roll_rad_s = (-31.0_f64).to_radians();
-    let out = wd.step(tick * PERIOD_NS, None, Some(&rolling), None);
+    let out = inject(&mut wd, [-31.0, 0.0]);
     assert_eq!(wd.state(), WatchdogState::Fault);
     assert_eq!(out.status.fault_limit, LimitKind::TiltRate.code());
     assert_eq!(wd.limit_hits(LimitKind::TiltRate), 3);
@@ -842,12 +1050,12 @@ fn parked_never_starts_by_itself() {
 /// Returns the tick after the driver's last input and the watchdog at that point.
 fn active_with_a_driver(driver_stops_at_tick: u64) -> (Watchdog, u64) {
     let mut wd = watchdog();
-    wd.note_driver_input(0);
+    wd.note_driver_input(&driver_input(0));
     wd.step(0, Some(OperatorCommandKind::Start), None, None);
     let mut tick = 1;
     while tick < driver_stops_at_tick {
         if tick % 20 == 0 {
-            wd.note_driver_input(tick * PERIOD_NS);
+            wd.note_driver_input(&driver_input(tick * PERIOD_NS));
         }
         wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
         tick += 1;
@@ -902,11 +1110,11 @@ fn a_fresh_driver_keeps_it_active_and_no_driver_at_all_is_not_checked() {
     assert_eq!(wd.limit_hits(LimitKind::DriverInputStale), 0);
     // Inputs every 199 ms (just inside the 200 ms limit): no fault either.
     let mut wd = watchdog();
-    wd.note_driver_input(0);
+    wd.note_driver_input(&driver_input(0));
     wd.step(0, Some(OperatorCommandKind::Start), None, None);
     for tick in 1..8000u64 {
         if tick % 199 == 0 {
-            wd.note_driver_input(tick * PERIOD_NS);
+            wd.note_driver_input(&driver_input(tick * PERIOD_NS));
         }
         wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
     }
@@ -920,12 +1128,12 @@ fn a_fresh_driver_keeps_it_active_and_no_driver_at_all_is_not_checked() {
     assert_eq!(wd.state(), WatchdogState::Active);
     // An older input noted late does not make the newest one older.
     let mut wd = watchdog();
-    wd.note_driver_input(5_000);
-    wd.note_driver_input(1_000);
+    wd.note_driver_input(&driver_input(5_000));
+    wd.note_driver_input(&driver_input(1_000));
     wd.step(0, Some(OperatorCommandKind::Start), None, None);
     let mut tick = 1;
     while wd.state() != WatchdogState::Active && tick < 4000 {
-        wd.note_driver_input(tick * PERIOD_NS);
+        wd.note_driver_input(&driver_input(tick * PERIOD_NS));
         wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
         tick += 1;
     }
@@ -935,7 +1143,7 @@ fn a_fresh_driver_keeps_it_active_and_no_driver_at_all_is_not_checked() {
 #[test]
 fn a_stale_driver_while_parked_does_not_fault() {
     let mut wd = watchdog();
-    wd.note_driver_input(0);
+    wd.note_driver_input(&driver_input(0));
     for tick in 1..2000u64 {
         wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
     }
@@ -1010,10 +1218,8 @@ fn a_lost_or_silent_plc_link_counts_as_a_plc_that_does_not_follow() {
     // Driven with a silent link, the watchdog faults after the grace time and parks.
     let mut wd = watchdog();
     let mut tick = run_to_active(&mut wd);
-    let silent = Some(plc_state_from_status(&status(
-        PlcLinkState::Timeout,
-        PlcState::Active,
-    )));
+    let silent_status = status(PlcLinkState::Timeout, PlcState::Active);
+    let silent = Some(&silent_status);
     let t_lost_ns = tick * PERIOD_NS;
     while wd.state() == WatchdogState::Active {
         tick += 1;
@@ -1029,4 +1235,438 @@ fn a_lost_or_silent_plc_link_counts_as_a_plc_that_does_not_follow() {
         (PLC_NOT_FOLLOWING_NS..=PLC_NOT_FOLLOWING_NS + 2 * PERIOD_NS).contains(&waited_ns),
         "{waited_ns} ns"
     );
+}
+
+/// The approved path keeps the attitude limits on its own strokes. After 40 ms of
+/// silence a command 20 mm away on two actuators in opposite directions is accepted (1 m/s
+/// × 41 ms allows 41 mm), and each axis alone would chase it at up to 1 m/s: about 80–95
+/// °/s of roll or pitch. The path tilts at most at the rate limit, then stops at the
+/// tilt the command asks, with every stroke limit kept.
+#[test]
+fn the_path_chasing_a_command_keeps_the_tilt_rate_on_its_strokes() {
+    let mut wd = watchdog();
+    let mut tick = still_to_active(&mut wd);
+    let mut judge = PathJudge::new();
+    for _ in 0..40 {
+        judge.observe(&wd.step(tick * PERIOD_NS, None, None, None).setpoint);
+        tick += 1;
+    }
+    let target = |t| command(t, [0.175, 0.195, 0.155], [0.0; 3]);
+    for _ in 0..800 {
+        let out = wd.step(tick * PERIOD_NS, None, Some(&target(tick)), None);
+        judge.observe(&out.setpoint);
+        tick += 1;
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    assert_eq!(hits(&wd), vec![]);
+    judge.assert_within_limits();
+    // It really tilted that far, at close to the limit (not by standing still).
+    let wanted = target(tick).pose;
+    let reached = wd.approved_pose().unwrap();
+    assert!(
+        (reached.roll_rad - wanted.roll_rad).abs() < 1e-4,
+        "{reached:?} vs {wanted:?}"
+    );
+    assert!(
+        (reached.pitch_rad - wanted.pitch_rad).abs() < 1e-4,
+        "{reached:?} vs {wanted:?}"
+    );
+    let fastest = judge.max_roll_rate_rad_s.max(judge.max_pitch_rate_rad_s);
+    assert!(
+        fastest > 20.0_f64.to_radians(),
+        "{:.1}°/s",
+        fastest.to_degrees()
+    );
+}
+
+/// Commands beyond the tilt limit are refused, and a path that is pushed toward it
+/// (accepted commands just inside, then silence, then a command at the limit) stops
+/// inside the limit without exceeding the tilt rate.
+#[test]
+fn the_path_never_tilts_beyond_the_limit() {
+    let mut wd = watchdog();
+    let mut tick = still_to_active(&mut wd);
+    let mut judge = PathJudge::new();
+    // Strokes whose roll is 6.99°, reached from neutral after a silence: the path rolls
+    // at the rate limit toward it and must stop in time.
+    for _ in 0..49 {
+        judge.observe(&wd.step(tick * PERIOD_NS, None, None, None).setpoint);
+        tick += 1;
+    }
+    // 6.99° is more stroke than 49 ms allow; approach it in steps the spike check takes.
+    for k in 0..3000u64 {
+        let fraction = ((k as f64 + 1.0) / 200.0).min(1.0);
+        let cmd = pose_command(tick, fraction * 6.99_f64.to_radians(), 0.0, [0.0; 2]);
+        judge.observe(&wd.step(tick * PERIOD_NS, None, Some(&cmd), None).setpoint);
+        tick += 1;
+    }
+    assert_eq!(wd.state(), WatchdogState::Active, "{:?}", hits(&wd));
+    judge.assert_within_limits();
+    assert!(judge.max_tilt_rad > 6.9_f64.to_radians());
+}
+
+/// A command cruising at 0.9 m/s toward the upper stroke margin that then stops coming
+/// (or turns NaN) near 330 mm: the path brakes within the stroke acceleration and jerk
+/// limits and stays inside [min + margin, max − margin]; it never stops dead at the margin.
+#[test]
+fn cruising_into_the_stroke_margin_then_silence_or_nan_brakes_within_the_limits() {
+    for ending in ["silence", "nan"] {
+        let mut wd = watchdog();
+        let mut tick = still_to_active(&mut wd);
+        let mut judge = PathJudge::new();
+        // Heave up (all three actuators: no tilt) from 0.175 m, accelerating at 10 m/s²
+        // to 0.9 m/s, then cruising to 0.33 m.
+        let speed_m_s = 0.9;
+        let (mut s, mut v) = (0.175, 0.0);
+        while s <= 0.33 {
+            v = (v + 10.0 * DT_S).min(speed_m_s);
+            s += v * DT_S;
+            let cmd = command(tick, [s; 3], [v; 3]);
+            judge.observe(&wd.step(tick * PERIOD_NS, None, Some(&cmd), None).setpoint);
+            tick += 1;
+        }
+        assert_eq!(wd.state(), WatchdogState::Active, "{:?}", hits(&wd));
+        let last = judge.previous[judge.previous.len() - 1][0];
+        assert!(last > 0.32, "the path cruised to {last} m");
+        let nan = {
+            let mut c = command(tick, [0.33; 3], [speed_m_s; 3]);
+            c.stroke_m[1] = f64::NAN;
+            c
+        };
+        for k in 0..3000 {
+            let command = (ending == "nan" && k == 0).then_some(&nan);
+            judge.observe(&wd.step(tick * PERIOD_NS, None, command, None).setpoint);
+            tick += 1;
+        }
+        assert_eq!(wd.state(), WatchdogState::Fault, "{ending}");
+        judge.assert_within_limits();
+    }
+}
+
+/// A PLC at the middle reporting `state`, with one actual stroke `offset_m` from it.
+fn plc_at(state: PlcState, offset_m: f64) -> PlcStatus {
+    let mut status = plc(state);
+    status.actual_stroke_m[0] += offset_m;
+    status
+}
+
+/// The PLC's own e-stop, pressed while active and while parked, is an e-stop here: the
+/// watchdog sends nothing but e-stop until an operator reset, the reset goes out as its
+/// own mode until the PLC has left e-stop, and then nothing moves: a start is refused
+/// away from the middle, only a park drives home (the PLC parks by itself), and motion
+/// needs a start after that.
+#[test]
+fn a_plc_e_stop_stays_an_e_stop_until_an_operator_reset_and_a_reset_moves_nothing() {
+    for while_active in [true, false] {
+        let mut wd = watchdog();
+        let mut tick = if while_active {
+            run_to_active(&mut wd)
+        } else {
+            let out = wd.step(PERIOD_NS, None, None, Some(&plc(PlcState::Parked)));
+            assert_eq!(out.setpoint.mode, SetpointMode::Park.code());
+            2
+        };
+        let estop = plc_at(PlcState::EStop, 0.01);
+        for _ in 0..500 {
+            let out = wd.step(
+                tick * PERIOD_NS,
+                None,
+                Some(&sine_command(tick)),
+                Some(&estop),
+            );
+            tick += 1;
+            assert_eq!(wd.state(), WatchdogState::EStop);
+            assert_eq!(out.status.reason, TransitionReason::PlcEStop.code());
+            assert_eq!(
+                out.setpoint.mode,
+                SetpointMode::EStop.code(),
+                "never released by the host"
+            );
+        }
+        // A start while in e-stop is refused.
+        let out = wd.step(
+            tick * PERIOD_NS,
+            Some(OperatorCommandKind::Start),
+            None,
+            Some(&estop),
+        );
+        tick += 1;
+        assert_eq!(wd.state(), WatchdogState::EStop);
+        assert_eq!(out.status.start_refusal, StartRefusal::NotParked.code());
+        // The operator's reset: the reset mode goes out while the PLC is still in e-stop.
+        let out = wd.step(
+            tick * PERIOD_NS,
+            Some(OperatorCommandKind::Reset),
+            None,
+            Some(&estop),
+        );
+        tick += 1;
+        assert_eq!(out.setpoint.mode, SetpointMode::Reset.code());
+        let out = wd.step(tick * PERIOD_NS, None, None, Some(&estop));
+        tick += 1;
+        assert_eq!(out.setpoint.mode, SetpointMode::Reset.code());
+        // The PLC left e-stop, still and off the middle: the watchdog holds.
+        let off = plc_at(PlcState::Off, 0.01);
+        let expected = if while_active {
+            WatchdogState::Stopped
+        } else {
+            WatchdogState::Parked
+        };
+        for _ in 0..200 {
+            let out = wd.step(
+                tick * PERIOD_NS,
+                None,
+                Some(&sine_command(tick)),
+                Some(&off),
+            );
+            tick += 1;
+            assert_eq!(wd.state(), expected);
+            let mode = out.setpoint.mode;
+            assert!(
+                mode == SetpointMode::Hold.code() || mode == SetpointMode::Park.code(),
+                "mode {mode} after a reset"
+            );
+        }
+        // Start away from the middle is refused, whatever the state.
+        let out = wd.step(
+            tick * PERIOD_NS,
+            Some(OperatorCommandKind::Start),
+            Some(&sine_command(tick)),
+            Some(&off),
+        );
+        tick += 1;
+        assert!(matches!(
+            wd.state(),
+            WatchdogState::Stopped | WatchdogState::Parked
+        ));
+        assert_ne!(out.status.start_refusal, StartRefusal::None.code());
+        // Park: the PLC drives home by itself, then a start moves again.
+        let out = wd.step(
+            tick * PERIOD_NS,
+            Some(OperatorCommandKind::Park),
+            None,
+            Some(&off),
+        );
+        tick += 1;
+        assert_eq!(out.setpoint.mode, SetpointMode::Park.code());
+        let parked = plc(PlcState::Parked);
+        for _ in 0..20_000 {
+            wd.step(
+                tick * PERIOD_NS,
+                None,
+                Some(&sine_command(tick)),
+                Some(&parked),
+            );
+            tick += 1;
+            if wd.state() == WatchdogState::Parked {
+                break;
+            }
+        }
+        assert_eq!(wd.state(), WatchdogState::Parked);
+        wd.step(
+            tick * PERIOD_NS,
+            Some(OperatorCommandKind::Start),
+            Some(&sine_command(tick)),
+            Some(&parked),
+        );
+        tick += 1;
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&sine_command(tick)),
+            Some(&parked),
+        );
+        assert_eq!(wd.state(), WatchdogState::SoftStart);
+    }
+}
+
+/// A PLC drive fault faults the watchdog, the PLC is never sent active, and only the
+/// operator's reset (carried as the reset mode) clears it.
+#[test]
+fn a_plc_drive_fault_is_never_driven_and_only_a_reset_clears_it() {
+    let mut wd = watchdog();
+    let mut tick = run_to_active(&mut wd);
+    let fault = plc(PlcState::Fault);
+    for _ in 0..3000 {
+        let out = wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&sine_command(tick)),
+            Some(&fault),
+        );
+        tick += 1;
+        assert_eq!(wd.state(), WatchdogState::Fault);
+        assert_eq!(out.setpoint.mode, SetpointMode::Park.code());
+    }
+    let out = wd.step(
+        tick * PERIOD_NS,
+        Some(OperatorCommandKind::Reset),
+        None,
+        Some(&fault),
+    );
+    tick += 1;
+    assert_eq!(out.setpoint.mode, SetpointMode::Reset.code());
+    let out = wd.step(tick * PERIOD_NS, None, None, Some(&plc(PlcState::Parked)));
+    assert_eq!(wd.state(), WatchdogState::Parked);
+    assert_eq!(out.setpoint.mode, SetpointMode::Park.code());
+}
+
+/// Start needs the PLC parked at the middle (within `start_plc_tolerance_m`) and a fresh
+/// command within `start_request_timeout_ms`; else it is refused with the reason, and a
+/// late command does not start motion.
+#[test]
+fn a_start_needs_the_plc_parked_at_the_middle_and_expires() {
+    let params = WatchdogParams::default();
+    // PLC parking, not parked.
+    let mut wd = watchdog();
+    let parking = plc(PlcState::Parking);
+    wd.step(
+        PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        None,
+        Some(&parking),
+    );
+    for tick in 2..100 {
+        let out = wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&still_command(tick)),
+            Some(&parking),
+        );
+        assert_eq!(wd.state(), WatchdogState::Parked);
+        assert_eq!(out.status.start_refusal, StartRefusal::PlcNotParked.code());
+    }
+    // Parked, but 1 mm off the middle (tolerance 0.5 mm).
+    let mut wd = watchdog();
+    let off = plc_at(PlcState::Parked, 0.001);
+    wd.step(
+        PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        None,
+        Some(&off),
+    );
+    let out = wd.step(2 * PERIOD_NS, None, Some(&still_command(2)), Some(&off));
+    assert_eq!(wd.state(), WatchdogState::Parked);
+    assert_eq!(
+        out.status.start_refusal,
+        StartRefusal::PlcNotAtMiddle.code()
+    );
+    // Parked at the middle, but upstream dead for longer than the start timeout: the
+    // request expires, and commands coming back later do not start anything.
+    let mut wd = watchdog();
+    let parked = plc(PlcState::Parked);
+    wd.step(
+        PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        None,
+        Some(&parked),
+    );
+    let timeout_ticks = (params.start_request_timeout_ms as u64) + 5;
+    for tick in 2..timeout_ticks {
+        wd.step(tick * PERIOD_NS, None, None, Some(&parked));
+    }
+    for tick in timeout_ticks..timeout_ticks + 500 {
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&still_command(tick)),
+            Some(&parked),
+        );
+        assert_eq!(
+            wd.state(),
+            WatchdogState::Parked,
+            "a stale start began at {tick}"
+        );
+    }
+    // Within the tolerance: the soft start begins where the PLC reports the strokes.
+    let mut wd = watchdog();
+    let near = plc_at(PlcState::Parked, 0.0004);
+    wd.step(
+        PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        None,
+        Some(&near),
+    );
+    let out = wd.step(2 * PERIOD_NS, None, Some(&still_command(2)), Some(&near));
+    assert_eq!(wd.state(), WatchdogState::SoftStart);
+    assert!(
+        (out.setpoint.stroke_m[0] - 0.1754).abs() < 1e-4,
+        "{}",
+        out.setpoint.stroke_m[0]
+    );
+}
+
+/// An e-stop that arrives with other commands in the same wake-up is applied first, and
+/// a flood of other operator commands cannot push it out; the flood is counted.
+#[test]
+fn no_e_stop_is_ever_lost_in_a_flood_of_operator_commands() {
+    let mut wd = watchdog();
+    let tick = run_to_active(&mut wd);
+    for k in 0..100 {
+        wd.push_operator(if k % 2 == 0 {
+            OperatorCommandKind::Start
+        } else {
+            OperatorCommandKind::Reset
+        });
+        if k == 37 {
+            wd.push_operator(OperatorCommandKind::EStop);
+        }
+    }
+    wd.push_operator(OperatorCommandKind::Start);
+    let out = wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+    assert_eq!(wd.state(), WatchdogState::EStop);
+    assert_eq!(out.setpoint.mode, SetpointMode::EStop.code());
+    // Of the 38 before the e-stop, 30 overflowed the queue (the rest were superseded by
+    // it); of the 63 after it, 7 fit beside it.
+    let queue = OPERATOR_QUEUE as u32;
+    assert_eq!(
+        out.status.operator_commands_dropped,
+        (38 - queue) + (63 - (queue - 1))
+    );
+    // E-stop button and operator start in the same millisecond: e-stop.
+    let mut wd = watchdog();
+    wd.step(0, None, None, None);
+    let mut input = driver_input(PERIOD_NS);
+    input.header.sequence = 1;
+    wd.note_driver_input(&input);
+    input.header.sequence = 2;
+    input.buttons = shared_types::buttons::ESTOP;
+    wd.note_driver_input(&input);
+    wd.step(
+        2 * PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        Some(&still_command(2)),
+        None,
+    );
+    assert_eq!(wd.state(), WatchdogState::EStop);
+}
+
+/// A button counts on its rising edge between consecutive inputs of one publisher: a
+/// restarted input (its sequence starts again) that holds START does not start motion.
+#[test]
+fn a_start_button_held_by_a_restarted_input_starts_nothing() {
+    let mut wd = watchdog();
+    let mut input = driver_input(PERIOD_NS);
+    input.header.sequence = 500;
+    wd.note_driver_input(&input);
+    // The input process restarts; its first input holds START.
+    input.header.sequence = 1;
+    input.buttons = shared_types::buttons::START;
+    wd.note_driver_input(&input);
+    for tick in 1..100 {
+        input.header.sequence += 1;
+        input.header.t_publish_ns = tick * PERIOD_NS;
+        wd.note_driver_input(&input);
+        wd.step(tick * PERIOD_NS, None, Some(&still_command(tick)), None);
+        assert_eq!(wd.state(), WatchdogState::Parked);
+    }
+    // Released and pressed again: a real edge starts.
+    input.header.sequence += 1;
+    input.buttons = 0;
+    wd.note_driver_input(&input);
+    input.header.sequence += 1;
+    input.buttons = shared_types::buttons::START;
+    wd.note_driver_input(&input);
+    wd.step(100 * PERIOD_NS, None, Some(&still_command(100)), None);
+    assert_eq!(wd.state(), WatchdogState::SoftStart);
 }

@@ -207,11 +207,12 @@ pub struct WatchdogStage {
 
 impl WatchdogStage {
     /// From the config.
-    pub fn new(config: &Config) -> Self {
-        Self {
-            watchdog: Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s()),
+    pub fn new(config: &Config) -> anyhow::Result<Self> {
+        Ok(Self {
+            watchdog: Watchdog::new(&config.watchdog, &config.platform, config.tick_period_s())
+                .context("cannot set up the watchdog")?,
             started: false,
-        }
+        })
     }
 
     /// One step at `now_ns`.
@@ -312,7 +313,7 @@ mod tests {
         let mut vehicle = VehicleStage::new(&config).unwrap();
         let mut mca = McaStage::new(&config).unwrap();
         let mut ik = IkStage::new(&config).unwrap();
-        let mut watchdog = WatchdogStage::new(&config);
+        let mut watchdog = WatchdogStage::new(&config).unwrap();
         let mut encoder = EncoderStage::new(&config);
         let mut stamper = Stamper::default();
         let period_ns = 1_000_000;

@@ -120,7 +120,7 @@ pub fn run_stage(args: &StageArgs) -> anyhow::Result<()> {
                 link.relay::<PlatformPose, ActuatorCommand>(2, |_, p| ik.step(p))?
             }
             "watchdog" => {
-                let mut watchdog = WatchdogStage::new(&config);
+                let mut watchdog = WatchdogStage::new(&config)?;
                 link.relay::<ActuatorCommand, ApprovedSetpoint>(3, |now, c| watchdog.step(now, c))?
             }
             _ => link.encode(&config)?,

@@ -42,7 +42,7 @@ fn two_seconds_per_mode_give_complete_sane_output() {
         .arg("--json")
         .arg(&json_path)
         .arg("--bin-dir")
-        .arg(&profile_dir)
+        .arg(profile_dir)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&output.stdout);

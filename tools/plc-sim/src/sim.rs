@@ -48,6 +48,8 @@ pub mod fault_bits {
     pub const SETPOINT_REFUSED: u32 = 1 << 1;
     /// A speed, acceleration or jump violation was seen since start (latched).
     pub const LIMIT_VIOLATION: u32 = 1 << 2;
+    /// A drive fault (the `drive_fault_at_s` test event); state fault until a reset.
+    pub const DRIVE_FAULT: u32 = 1 << 16;
 }
 
 /// The datagram format the simulator listens for.
@@ -538,6 +540,27 @@ impl PlcSim {
     /// datagram is due now.
     pub fn step(&mut self) -> bool {
         self.steps += 1;
+        // Test events: the PLC's own e-stop button, a drive fault.
+        let now_s = self.sim_time_s();
+        let step_s = STEP_NS as f64 * 1e-9;
+        let due = |at_s: f64| at_s >= 0.0 && now_s >= at_s && now_s - step_s < at_s;
+        if due(self.settings.params.estop_at_s) {
+            self.history.clear();
+            self.holding = false;
+            for actuator in self.actuators.iter_mut() {
+                actuator.velocity_m_s = 0.0;
+            }
+            self.set_state(State::EStop);
+        }
+        if due(self.settings.params.drive_fault_at_s) && self.state != State::EStop {
+            self.history.clear();
+            self.holding = false;
+            for actuator in self.actuators.iter_mut() {
+                actuator.velocity_m_s = 0.0;
+            }
+            self.fault_bits |= fault_bits::DRIVE_FAULT;
+            self.set_state(State::Fault);
+        }
         if self.state == State::Active
             && self.steps - self.last_accepted_step >= self.comm_timeout_steps
         {
@@ -706,8 +729,40 @@ impl PlcSim {
                 Disposition::Accepted
             }
             Mode::Park => {
+                // Only the reset leaves an e-stop or a fault: a host that parks instead
+                // would release it by itself.
+                if matches!(self.state, State::EStop | State::Fault) {
+                    self.violation(
+                        setpoint,
+                        ViolationKind::EStopExit,
+                        None,
+                        f64::from(Mode::Park.word()),
+                        None,
+                    );
+                    return Disposition::Dropped;
+                }
                 if !matches!(self.state, State::Parked | State::Parking) {
                     self.start_parking(ParkCause::ParkCommand);
+                }
+                Disposition::Accepted
+            }
+            Mode::Reset => {
+                // Leave e-stop or fault and stay still: parked at the middle, else off
+                // (drives held) until a park or an active setpoint from here.
+                if matches!(self.state, State::EStop | State::Fault) {
+                    self.history.clear();
+                    self.holding = false;
+                    for actuator in self.actuators.iter_mut() {
+                        actuator.velocity_m_s = 0.0;
+                    }
+                    self.fault_bits &= !fault_bits::DRIVE_FAULT;
+                    let tolerance_m = self.settings.params.parked_tolerance_m;
+                    let at_middle = self
+                        .actuators
+                        .iter()
+                        .take(n)
+                        .all(|a| (a.stroke_m - self.middle_m).abs() <= tolerance_m);
+                    self.set_state(if at_middle { State::Parked } else { State::Off });
                 }
                 Disposition::Accepted
             }
@@ -1545,7 +1600,7 @@ mod tests {
     }
 
     #[test]
-    fn e_stop_stops_where_it_is_and_only_park_leaves_it() {
+    fn e_stop_stops_where_it_is_and_only_the_reset_leaves_it() {
         let mut sim = sim();
         let next = stream(&mut sim, 1, 20, |k| MIDDLE_UNITS + 50 * k as i32);
         assert!(sim.stroke_m(0) > 0.175);
@@ -1565,10 +1620,26 @@ mod tests {
             sim.on_datagram(&of_mode(Mode::Hold, next + 2)),
             Disposition::Dropped
         );
-        assert_eq!(sim.violations(ViolationKind::EStopExit), 2);
+        // Park does not release it either (the host must not clear an e-stop by itself).
+        assert_eq!(
+            sim.on_datagram(&of_mode(Mode::Park, next + 3)),
+            Disposition::Dropped
+        );
+        assert_eq!(sim.violations(ViolationKind::EStopExit), 3);
         assert_eq!(sim.state(), State::EStop);
-        sim.on_datagram(&of_mode(Mode::Park, next + 3));
+        // The operator's reset: still, off (not at the middle); then park drives home.
+        assert_eq!(
+            sim.on_datagram(&of_mode(Mode::Reset, next + 4)),
+            Disposition::Accepted
+        );
+        assert_eq!(sim.state(), State::Off);
+        for _ in 0..100 {
+            sim.step();
+        }
+        assert_eq!(sim.stroke_m(0), frozen_m, "a reset never moves");
+        sim.on_datagram(&of_mode(Mode::Park, next + 5));
         assert_eq!(sim.state(), State::Parking);
+        assert_eq!(sim.violations(ViolationKind::EStopExit), 3);
     }
 
     #[test]

@@ -61,6 +61,8 @@ pub enum Mode {
     Park,
     /// Drive off: stop where it is.
     EStop,
+    /// The operator's reset: leave e-stop or fault, stay still.
+    Reset,
 }
 
 impl Mode {
@@ -71,6 +73,7 @@ impl Mode {
             1 => Some(Mode::Active),
             2 => Some(Mode::Park),
             3 => Some(Mode::EStop),
+            4 => Some(Mode::Reset),
             _ => None,
         }
     }
@@ -82,6 +85,7 @@ impl Mode {
             Mode::Active => 1,
             Mode::Park => 2,
             Mode::EStop => 3,
+            Mode::Reset => 4,
         }
     }
 }
@@ -397,7 +401,7 @@ mod tests {
         crc[30] ^= 0x80;
         assert_eq!(decode_setpoint_v1(&crc), Err(Malformed::Crc));
         let mut mode = HAND_SETPOINT;
-        mode[6] = 4;
+        mode[6] = 5;
         assert_eq!(decode_setpoint_v1(&resealed(mode)), Err(Malformed::Mode));
     }
 
@@ -470,12 +474,13 @@ mod tests {
             (Mode::Active, SetpointMode::Active),
             (Mode::Park, SetpointMode::Park),
             (Mode::EStop, SetpointMode::EStop),
+            (Mode::Reset, SetpointMode::Reset),
         ];
         for (ours, shared) in modes {
             assert_eq!(u32::from(ours.word()), shared.code());
             assert_eq!(Mode::from_word(ours.word()), Some(ours));
         }
-        assert_eq!(Mode::from_word(4), None);
+        assert_eq!(Mode::from_word(5), None);
         let states = [
             (State::Off, PlcState::Off),
             (State::Parking, PlcState::Parking),
