@@ -62,8 +62,10 @@ fn check_case(
     // advances at most two periods per step, so its parking can take longer in wall time.
     let path_s = watch["path_time_to_park_s"].as_f64().unwrap_or(f64::NAN);
     let bound_s = park_time_bound_s(&config, distance_m, speed_m_s);
+    // `path_s` is an upper bound of the path's time (setpoints the watch missed count at
+    // two periods each), so it may exceed the wall time; the bound is what must hold.
     assert!(
-        path_s <= bound_s && path_s <= park_s + 0.05,
+        path_s <= bound_s,
         "{case}: parked in {path_s} s of path time ({park_s} s wall) from {distance_m} m at {speed_m_s} m/s; bound {bound_s} s: {watch}"
     );
     let strokes = watch["plc_parked"]["actual_stroke_m"]
@@ -356,9 +358,29 @@ fn a_buggy_extra_publisher_of_actuator_commands_never_reaches_the_plc() {
             ("nan", &["not-finite"], 1),
             ("inf", &["not-finite"], 1),
             ("neg-inf", &["not-finite"], 1),
-            ("huge-step", &["spike"], 1),
+            // 100 mm on one actuator is a jump, and it tilts: the first kind judged
+            // may be the tilt its strokes make or the pose they contradict.
+            ("huge-step", &["spike", "tilt", "pose-mismatch"], 1),
             ("out-of-range", &["stroke"], 1),
         ],
+    );
+}
+
+/// The safety review's case: the IK stopped, a second publisher on actuator_command takes
+/// over, reports the last real pose with zero rates and moves strokes 2 and 3 apart at
+/// 0.9 m/s (before: 15° at 95 °/s reached the PLC). The watchdog judges the strokes by
+/// their forward kinematics and faults at once; plc-sim, with its own kinematics, sees
+/// no tilt or tilt-rate violation (nor any other).
+#[test]
+fn a_publisher_replacing_the_ik_that_tilts_the_strokes_apart_never_tilts_the_platform() {
+    buggy_upstream(
+        "actuator-command",
+        Some("ik"),
+        &[(
+            "tilt-apart",
+            &["pose-mismatch", "tilt-rate", "tilt", "stroke-acceleration"],
+            300,
+        )],
     );
 }
 

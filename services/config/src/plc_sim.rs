@@ -52,6 +52,10 @@ pub struct PlcSimParams {
     pub acceleration_window_datagrams: u32,
     /// The time base of the speed and acceleration checks.
     pub time_base: JudgeTimeBase,
+    /// The judge's tilt limit on the strokes of active setpoints, degrees (rps3 rigs).
+    pub max_tilt_deg: f64,
+    /// The judge's roll- and pitch-rate limit on active setpoints, °/s (rps3 rigs).
+    pub max_tilt_rate_deg_s: f64,
     /// Test event: the PLC's own e-stop button is pressed this long after plc-sim
     /// started, s (negative: never). Only the host's reset datagram releases it.
     pub estop_at_s: f64,
@@ -143,6 +147,8 @@ impl Default for PlcSimParams {
             max_acceleration_m_s2: 19.6,
             parking_speed_m_s: 0.05,
             parked_tolerance_m: 0.0001,
+            max_tilt_deg: 7.0,
+            max_tilt_rate_deg_s: 30.0,
             estop_at_s: -1.0,
             drive_fault_at_s: -1.0,
             comm_timeout_ms: 100,
@@ -159,6 +165,13 @@ impl Default for PlcSimParams {
 impl PlcSimParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        check::above("plc_sim.max_tilt_deg", self.max_tilt_deg, 0.0, 45.0)?;
+        check::above(
+            "plc_sim.max_tilt_rate_deg_s",
+            self.max_tilt_rate_deg_s,
+            0.0,
+            360.0,
+        )?;
         for (key, value) in [
             ("plc_sim.estop_at_s", self.estop_at_s),
             ("plc_sim.drive_fault_at_s", self.drive_fault_at_s),

@@ -2,7 +2,6 @@
 //! `RoadSurface::height_m` and one step of each model after everything is built.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use efds_ride::comfort7::{ComfortModel, ComfortParams};
 use efds_ride::human::{HumanParams, SeatMotion, SeatedHuman};
@@ -12,12 +11,20 @@ use efds_ride::surface::{RoadSurface, RoadTrack};
 
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+// Per thread: libtest's own threads may allocate meanwhile (its progress and time-out
+// messages), which is not the code under test.
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_one() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
 
 // SAFETY: forwards every call to the system allocator unchanged; it only counts.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         // SAFETY: the caller's contract is passed on as is.
         unsafe { System.alloc(layout) }
     }
@@ -28,7 +35,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         // SAFETY: as above.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -59,7 +66,7 @@ fn height_and_model_steps_allocate_nothing() {
     let mut body = ComfortModel::new(ComfortParams::default());
     let mut human = SeatedHuman::new(HumanParams::default());
 
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(std::cell::Cell::get);
     let (speed_m_s, dt_s) = (20.0, 0.001);
     let mut checksum = 0.0;
     let mut seat_before = SeatMotion::default();
@@ -81,7 +88,7 @@ fn height_and_model_steps_allocate_nothing() {
         human.step(seat_before, seat_now, dt_s);
         seat_before = seat_now;
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = ALLOCATIONS.with(std::cell::Cell::get);
     assert!(checksum.is_finite() && human.head_acceleration_m_s2().is_finite());
     assert!(quarter_car.body_acceleration_m_s2().is_finite());
     assert_eq!(after - before, 0, "allocations in the hot loop");

@@ -817,14 +817,21 @@ impl Watchdog {
         let mut target = [self.limits.middle_m; MAX_ACTUATORS];
         let mut feed_forward = [0.0; MAX_ACTUATORS];
         let mut speed_limit = self.limits.speed_m_s;
+        let hold = matches!(self.state, WatchdogState::EStop | WatchdogState::Stopped)
+            || (self.state == WatchdogState::Fault && self.plc_state() == Some(PlcState::Fault));
         match self.state {
-            WatchdogState::EStop | WatchdogState::Stopped => {
-                // Hold: the path decelerates to rest where it is (the PLC drives off).
+            // Hold: the path decelerates to rest where it is (in e-stop the PLC drove
+            // off; a PLC in its own fault holds too).
+            WatchdogState::EStop | WatchdogState::Stopped | WatchdogState::Fault if hold => {
                 for i in 0..n {
                     target[i] = self.axes[i].position_m;
                 }
             }
-            WatchdogState::Parked | WatchdogState::Parking | WatchdogState::Fault => {
+            WatchdogState::Parked
+            | WatchdogState::Parking
+            | WatchdogState::Fault
+            | WatchdogState::EStop
+            | WatchdogState::Stopped => {
                 speed_limit = self.limits.parking_speed_m_s;
             }
             WatchdogState::SoftStart | WatchdogState::Active => {
@@ -956,13 +963,10 @@ impl Watchdog {
             WatchdogState::Parked => SetpointMode::Park,
             WatchdogState::EStop => SetpointMode::EStop,
             WatchdogState::Stopped => SetpointMode::Hold,
-            // A PLC in its own fault is never sent active: it gets park (which it ignores
-            // until the operator's reset), and the path parks meanwhile.
-            WatchdogState::Fault
-                if self.at_middle() || self.plc_state() == Some(PlcState::Fault) =>
-            {
-                SetpointMode::Park
-            }
+            // A PLC in its own fault is sent hold (it ignores everything but the reset;
+            // park would be an attempt to release it), and the path holds with it.
+            WatchdogState::Fault if self.plc_state() == Some(PlcState::Fault) => SetpointMode::Hold,
+            WatchdogState::Fault if self.at_middle() => SetpointMode::Park,
             // A PLC that is not following (off after a reset, parking or parked) parks
             // by itself; active setpoints would have to start from its actual strokes.
             WatchdogState::Parking

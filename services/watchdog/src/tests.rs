@@ -1496,7 +1496,7 @@ fn a_plc_drive_fault_is_never_driven_and_only_a_reset_clears_it() {
         );
         tick += 1;
         assert_eq!(wd.state(), WatchdogState::Fault);
-        assert_eq!(out.setpoint.mode, SetpointMode::Park.code());
+        assert_eq!(out.setpoint.mode, SetpointMode::Hold.code());
     }
     let out = wd.step(
         tick * PERIOD_NS,
@@ -1506,9 +1506,15 @@ fn a_plc_drive_fault_is_never_driven_and_only_a_reset_clears_it() {
     );
     tick += 1;
     assert_eq!(out.setpoint.mode, SetpointMode::Reset.code());
-    let out = wd.step(tick * PERIOD_NS, None, None, Some(&plc(PlcState::Parked)));
-    assert_eq!(wd.state(), WatchdogState::Parked);
-    assert_eq!(out.setpoint.mode, SetpointMode::Park.code());
+    // The path held with the PLC (off the middle): still, until a park.
+    let out = wd.step(
+        tick * PERIOD_NS,
+        None,
+        None,
+        Some(&plc_at(PlcState::Off, 0.01)),
+    );
+    assert_eq!(wd.state(), WatchdogState::Stopped);
+    assert_eq!(out.setpoint.mode, SetpointMode::Hold.code());
 }
 
 /// Start needs the PLC parked at the middle (within `start_plc_tolerance_m`) and a fresh

@@ -31,6 +31,10 @@ enum Fault {
     OutOfRange,
     Stale,
     Backwards,
+    /// Actuator commands only: strokes 2 and 3 move apart at 0.9 m/s each (within the
+    /// speed limit, velocities to match) while the pose and rates stay those of the last
+    /// real command: the foreign publisher of the safety review, ~85 °/s of roll.
+    TiltApart,
 }
 
 /// Send corrupted samples on a model output service.
@@ -78,6 +82,8 @@ fn main() -> ExitCode {
 
 /// How far back a stale sample's origin is, ns (ten times the default freshness limit).
 const STALE_BY_NS: u64 = 100_000_000;
+/// Stroke speed of each of the two actuators of the tilt-apart fault, m/s.
+const TILT_APART_SPEED_M_S: f64 = 0.9;
 /// How many ticks a backwards sample goes back.
 const BACKWARDS_TICKS: u64 = 50;
 
@@ -90,8 +96,16 @@ fn run() -> anyhow::Result<()> {
     quiet_iceoryx2_logging();
     let stroke_max_m = config.platform.stroke_max_m;
     match args.service {
-        Target::ActuatorCommand => inject::<ActuatorCommand>(&config, &args, |c, fault| {
+        Target::ActuatorCommand => inject::<ActuatorCommand>(&config, &args, |c, fault, k| {
             match fault {
+                Fault::TiltApart => {
+                    let apart_m = TILT_APART_SPEED_M_S * 1e-3 * f64::from(k + 1);
+                    c.stroke_m[1] += apart_m;
+                    c.stroke_m[2] -= apart_m;
+                    c.stroke_velocity_m_s[1] = TILT_APART_SPEED_M_S;
+                    c.stroke_velocity_m_s[2] = -TILT_APART_SPEED_M_S;
+                    c.rate = shared_types::PoseRate6::default();
+                }
                 Fault::Nan => c.stroke_m[0] = f64::NAN,
                 Fault::Inf => c.stroke_velocity_m_s[1] = f64::INFINITY,
                 Fault::NegInf => c.stroke_m[2] = f64::NEG_INFINITY,
@@ -104,7 +118,7 @@ fn run() -> anyhow::Result<()> {
                 Fault::Stale | Fault::Backwards => {}
             }
         }),
-        Target::PlatformPose => inject::<PlatformPose>(&config, &args, |p, fault| match fault {
+        Target::PlatformPose => inject::<PlatformPose>(&config, &args, |p, fault, _| match fault {
             Fault::Nan => p.pose.roll_rad = f64::NAN,
             Fault::Inf => p.pose.heave_m = f64::INFINITY,
             Fault::NegInf => p.rate.pitch_rad_s = f64::NEG_INFINITY,
@@ -112,23 +126,25 @@ fn run() -> anyhow::Result<()> {
             Fault::HugeStep => p.pose.roll_rad += 5.0_f64.to_radians().copysign(-p.pose.roll_rad),
             // 20° roll: beyond the rig's ±7° and its stroke.
             Fault::OutOfRange => p.pose.roll_rad = 20.0_f64.to_radians(),
-            Fault::Stale | Fault::Backwards => {}
+            Fault::Stale | Fault::Backwards | Fault::TiltApart => {}
         }),
-        Target::VehicleMotion => inject::<VehicleMotion>(&config, &args, |m, fault| match fault {
-            Fault::Nan => m.specific_force_head_m_s2[0] = f64::NAN,
-            Fault::Inf => m.angular_velocity_rad_s[0] = f64::INFINITY,
-            Fault::NegInf => m.specific_force_head_m_s2[1] = f64::NEG_INFINITY,
-            Fault::HugeStep => m.specific_force_head_m_s2[0] += 50.0,
-            Fault::OutOfRange => m.specific_force_head_m_s2[1] = 1.0e6,
-            Fault::Stale | Fault::Backwards => {}
-        }),
+        Target::VehicleMotion => {
+            inject::<VehicleMotion>(&config, &args, |m, fault, _| match fault {
+                Fault::Nan => m.specific_force_head_m_s2[0] = f64::NAN,
+                Fault::Inf => m.angular_velocity_rad_s[0] = f64::INFINITY,
+                Fault::NegInf => m.specific_force_head_m_s2[1] = f64::NEG_INFINITY,
+                Fault::HugeStep => m.specific_force_head_m_s2[0] += 50.0,
+                Fault::OutOfRange => m.specific_force_head_m_s2[1] = 1.0e6,
+                Fault::Stale | Fault::Backwards | Fault::TiltApart => {}
+            })
+        }
     }
 }
 
 fn inject<S: Carried>(
     config: &efds_config::Config,
     args: &Args,
-    corrupt: impl Fn(&mut S, Fault),
+    corrupt: impl Fn(&mut S, Fault, u32),
 ) -> anyhow::Result<()> {
     let node = create_node(&format!("fault-publisher-{}", std::process::id()))?;
     let prefix = config.pipeline.service_prefix.as_str();
@@ -151,6 +167,7 @@ fn inject<S: Carried>(
         bail!("no sample on the service within 2 s: is the pipeline running?");
     };
     let template_tick = template.header().tick;
+    let first_template = template;
     let mut last_tick = template_tick;
     if let Some(pid) = args.stop_pid {
         send_signal(pid, libc::SIGSTOP)?;
@@ -167,8 +184,14 @@ fn inject<S: Carried>(
                 last_tick = last_tick.max(key.0);
             }
         }
-        let mut sample = template;
-        corrupt(&mut sample, args.fault);
+        // Tilt-apart keeps the stroke template of the first sample (the real stream is
+        // replaced); the other faults corrupt the newest real sample.
+        let mut sample = if args.fault == Fault::TiltApart {
+            first_template
+        } else {
+            template
+        };
+        corrupt(&mut sample, args.fault, k as u32);
         let now_ns = monotonic_ns();
         let tick = last_tick + 1;
         let (tick, origin_ns) = match args.fault {

@@ -23,7 +23,7 @@ use efds_runtime::ports::{
 use serde_json::{json, Value};
 use shared_types::{
     ApprovedSetpoint, LimitKind, OperatorCommand, OperatorCommandKind, PlcLinkState, PlcState,
-    PlcStatus, SampleHeader, TransitionReason, WatchdogState, WatchdogStatus,
+    PlcStatus, SampleHeader, StartRefusal, TransitionReason, WatchdogState, WatchdogStatus,
 };
 
 /// Operator commands and a safety watch for a running EFDS pipeline.
@@ -153,7 +153,7 @@ fn parse_state(text: &str) -> anyhow::Result<WatchdogState> {
         .find(|s| s.as_str() == text)
         .with_context(|| {
             format!(
-                "--wait {text:?}: expected parked, soft-start, active, parking, fault or e-stop"
+                "--wait {text:?}: expected parked, soft-start, active, parking, fault, e-stop or stopped"
             )
         })
 }
@@ -179,6 +179,8 @@ fn watchdog_json(status: Option<&WatchdogStatus>) -> Value {
         "t_last_transition_ns": w.t_last_transition_ns,
         "transitions": w.transitions,
         "commands_received": w.commands_received,
+        "start_refusal": StartRefusal::from_code(w.start_refusal).map_or("?", StartRefusal::as_str),
+        "operator_commands_dropped": w.operator_commands_dropped,
         "limit_hits": hits,
     })
 }

@@ -8,6 +8,7 @@
 //!
 //! - [`wire`]: the datagrams, byte by byte.
 //! - [`actuator`]: one actuator under its position loop (lag, speed and acceleration bound).
+//! - [`attitude`]: its own 3-RPS kinematics, for the tilt and tilt-rate checks.
 //! - [`sim`]: the PLC's state machine and the judge; pure, clock-free, allocation-free
 //!   after construction.
 //! - [`impair`]: loss, corruption, duplication, reordering and delay of the link, and
@@ -17,6 +18,7 @@
 //!   tick and the period jitter of the stream, for the report and `latency-bench`.
 
 pub mod actuator;
+pub mod attitude;
 pub mod impair;
 pub mod serve;
 pub mod sim;

@@ -215,6 +215,7 @@ mod tests {
             stroke_max_m: 0.35,
             nominal_period_ns: 1_000_000,
             params: efds_config::PlcSimParams::default(),
+            platform: efds_config::PlatformParams::default(),
         };
         let mut sim = PlcSim::new(settings).unwrap();
         let plc_socket = UdpSocket::bind("127.0.0.1:0").unwrap();

@@ -23,11 +23,15 @@
 //! nominal period). An active setpoint with the
 //! wrong count or out of range is not applied (the last one stays); hold, park and
 //! e-stop are obeyed whatever their strokes, because refusing them would be less safe.
+//! The tilt and tilt rate of active strokes are judged by the simulator's own 3-RPS
+//! kinematics ([`crate::attitude`]); leaving e-stop or fault takes the reset mode.
 
 use std::collections::BTreeMap;
 
 use efds_config::plc_sim::JudgeTimeBase;
-use efds_config::{Config, ConfigError, PlcFormat, PlcSimParams};
+use efds_config::{Config, ConfigError, PlatformParams, PlcFormat, PlcSimParams};
+
+use crate::attitude::RpsAttitude;
 use serde::Serialize;
 
 use crate::actuator::{ActuatorModel, ActuatorState};
@@ -39,6 +43,10 @@ pub const STEP_NS: u64 = 1_000_000;
 pub const FIRST_VIOLATIONS_KEPT: usize = 10;
 
 /// The bits of a status datagram's fault word as the simulator sets them.
+/// The tilt the 0.01 mm quantisation of three strokes can make on the rig, rad
+/// (one unit over half a metre, a conservative lever for the default rig's 1.2–1.6 m).
+const TILT_QUANTUM_RAD: f64 = UNIT_M / 0.5;
+
 pub mod fault_bits {
     /// Parked by itself after the comm timeout; latched: active setpoints are refused
     /// until the host acknowledges with a park datagram, which clears it.
@@ -86,6 +94,8 @@ pub struct SimSettings {
     pub nominal_period_ns: u64,
     /// The simulator's own parameters.
     pub params: PlcSimParams,
+    /// The rig's geometry (for the judge's own attitude of the strokes).
+    pub platform: PlatformParams,
 }
 
 impl SimSettings {
@@ -102,6 +112,7 @@ impl SimSettings {
             stroke_max_m: config.platform.stroke_max_m,
             nominal_period_ns: u64::from(config.pipeline.tick_period_us) * 1_000,
             params: config.plc_sim.clone(),
+            platform: config.platform.clone(),
         }
     }
 }
@@ -147,11 +158,16 @@ pub enum ViolationKind {
     Reserved,
     /// `t_origin_ns` went back from one active datagram to the next.
     OriginTime,
+    /// The roll or pitch the active strokes make (the judge's own 3-RPS kinematics) is
+    /// beyond `plc_sim.max_tilt_deg`.
+    Tilt,
+    /// The roll or pitch rate of the active strokes is beyond `plc_sim.max_tilt_rate_deg_s`.
+    TiltRate,
 }
 
 impl ViolationKind {
     /// Every kind.
-    pub const ALL: [ViolationKind; 8] = [
+    pub const ALL: [ViolationKind; 10] = [
         ViolationKind::ActuatorCount,
         ViolationKind::StrokeRange,
         ViolationKind::Speed,
@@ -160,6 +176,8 @@ impl ViolationKind {
         ViolationKind::EStopExit,
         ViolationKind::Reserved,
         ViolationKind::OriginTime,
+        ViolationKind::Tilt,
+        ViolationKind::TiltRate,
     ];
 
     /// The name used in reports.
@@ -173,6 +191,8 @@ impl ViolationKind {
             ViolationKind::EStopExit => "e-stop-exit",
             ViolationKind::Reserved => "reserved",
             ViolationKind::OriginTime => "origin-time",
+            ViolationKind::Tilt => "tilt",
+            ViolationKind::TiltRate => "tilt-rate",
         }
     }
 
@@ -186,6 +206,8 @@ impl ViolationKind {
             ViolationKind::EStopExit => 5,
             ViolationKind::Reserved => 6,
             ViolationKind::OriginTime => 7,
+            ViolationKind::Tilt => 8,
+            ViolationKind::TiltRate => 9,
         }
     }
 }
@@ -279,6 +301,8 @@ struct Sample {
     sequence: Option<u32>,
     t_origin_ns: Option<u64>,
     stroke_m: [f64; SLOTS],
+    /// (roll, pitch) the strokes make, rad, when the judge knows the mechanism.
+    tilt_rad: Option<(f64, f64)>,
 }
 
 impl History {
@@ -338,6 +362,8 @@ pub struct PlcSim {
     comm_timeout_steps: u64,
     status_period_steps: u64,
     acceleration_half_window: usize,
+    /// The judge's own kinematics of the rig (rps3 only; other mechanisms: no tilt check).
+    attitude: Option<RpsAttitude>,
     actuators: [ActuatorState; SLOTS],
     target_m: [f64; SLOTS],
     state: State,
@@ -431,6 +457,7 @@ impl PlcSim {
             status_period_steps: steps_for(params.status_period_ms),
             history: History::with_capacity(2 * acceleration_half_window + 1),
             acceleration_half_window,
+            attitude: RpsAttitude::new(&settings.platform),
             settings,
             model,
             middle_m,
@@ -837,11 +864,13 @@ impl PlcSim {
         } else {
             self.check_mode_jump(setpoint, &stroke_m);
             self.history.clear();
+            let tilt_rad = self.tilt_of(&stroke_m);
             self.history.push(Sample {
                 t_ns: 0,
                 sequence: setpoint.sequence,
                 t_origin_ns: setpoint.t_origin_ns,
                 stroke_m,
+                tilt_rad,
             });
         }
         self.target_m = stroke_m;
@@ -849,6 +878,61 @@ impl PlcSim {
         self.fault_bits &= !fault_bits::SETPOINT_REFUSED;
         self.set_state(State::Active);
         Disposition::Accepted
+    }
+
+    fn tilt_of(&mut self, stroke_m: &[f64; SLOTS]) -> Option<(f64, f64)> {
+        let attitude = self.attitude.as_mut()?;
+        attitude.roll_pitch(&[stroke_m[0], stroke_m[1], stroke_m[2]])
+    }
+
+    /// Tilt of the newest active setpoint, and the roll and pitch rates over the
+    /// acceleration half-window (so the 0.01 mm quantisation does not swamp them), by the
+    /// judge's own kinematics.
+    fn check_tilt(&mut self, setpoint: &Setpoint) {
+        let Some(newest) = self.history.back(0).copied() else {
+            return;
+        };
+        let Some((roll, pitch)) = newest.tilt_rad else {
+            return;
+        };
+        let params = &self.settings.params;
+        let relative = 1.0 + params.limit_tolerance_ratio;
+        let tilt_limit_rad = params.max_tilt_deg.to_radians() * relative + TILT_QUANTUM_RAD;
+        let rate_limit_deg_s = params.max_tilt_rate_deg_s;
+        let tilt = roll.abs().max(pitch.abs());
+        if tilt > tilt_limit_rad {
+            self.fault_bits |= fault_bits::LIMIT_VIOLATION;
+            self.violation(
+                setpoint,
+                ViolationKind::Tilt,
+                None,
+                tilt,
+                Some(tilt_limit_rad),
+            );
+        }
+        let half = self.acceleration_half_window;
+        let Some(older) = self.history.back(half).copied() else {
+            return;
+        };
+        let (Some((roll0, pitch0)), true) = (older.tilt_rad, newest.t_ns > older.t_ns) else {
+            return;
+        };
+        let window_s = (newest.t_ns - older.t_ns) as f64 * 1e-9;
+        let rate_limit_rad_s =
+            rate_limit_deg_s.to_radians() * relative + 2.0 * TILT_QUANTUM_RAD / window_s;
+        let rate = ((roll - roll0) / window_s)
+            .abs()
+            .max(((pitch - pitch0) / window_s).abs());
+        if rate > rate_limit_rad_s {
+            self.fault_bits |= fault_bits::LIMIT_VIOLATION;
+            self.violation(
+                setpoint,
+                ViolationKind::TiltRate,
+                None,
+                rate,
+                Some(rate_limit_rad_s),
+            );
+        }
     }
 
     fn check_mode_jump(&mut self, setpoint: &Setpoint, stroke_m: &[f64; SLOTS]) {
@@ -904,11 +988,13 @@ impl PlcSim {
 
     fn push_and_check_kinematics(&mut self, setpoint: &Setpoint, stroke_m: [f64; SLOTS]) {
         let Some(previous) = self.history.back(0).copied() else {
+            let tilt_rad = self.tilt_of(&stroke_m);
             self.history.push(Sample {
                 t_ns: 0,
                 sequence: setpoint.sequence,
                 t_origin_ns: setpoint.t_origin_ns,
                 stroke_m,
+                tilt_rad,
             });
             return;
         };
@@ -925,11 +1011,13 @@ impl PlcSim {
             }
         }
         let interval_ns = self.interval_ns(&previous, setpoint);
+        let tilt_rad = self.tilt_of(&stroke_m);
         self.history.push(Sample {
             t_ns: previous.t_ns.saturating_add(interval_ns),
             sequence: setpoint.sequence,
             t_origin_ns: setpoint.t_origin_ns,
             stroke_m,
+            tilt_rad,
         });
         let n = self.settings.actuator_count;
         let relative = 1.0 + self.settings.params.limit_tolerance_ratio;
@@ -953,6 +1041,8 @@ impl PlcSim {
                 Some(speed_limit_m_s),
             );
         }
+
+        self.check_tilt(setpoint);
 
         // Acceleration: the second difference over two half-windows, whose rounding
         // error is at most one unit per half-window speed.
@@ -1168,6 +1258,7 @@ mod tests {
             stroke_max_m: 0.35,
             nominal_period_ns: 1_000_000,
             params: PlcSimParams::default(),
+            platform: PlatformParams::default(),
         }
     }
 
@@ -1208,6 +1299,80 @@ mod tests {
         let crc = crate::test_support::bitwise_crc32(&bytes[..48]);
         bytes[48..].copy_from_slice(&crc.to_le_bytes());
         bytes
+    }
+
+    /// The foreign publisher of the safety review, as the PLC sees it: strokes 2 and 3
+    /// move apart at 0.9 m/s (each within the speed limit) and tilt the platform at ~85 °/s
+    /// to beyond 7°: tilt-rate and tilt violations, by the judge's own kinematics. The
+    /// same stroke speed on all three (heave) tilts nothing.
+    #[test]
+    fn strokes_moving_apart_are_tilt_rate_and_tilt_violations() {
+        let mut sim = sim();
+        let mut first_rate = None;
+        for k in 0..300u32 {
+            let d = 90 * k as i32; // 0.9 mm per ms = 0.9 m/s
+            let units = [
+                MIDDLE_UNITS,
+                MIDDLE_UNITS + d.min(15_000),
+                MIDDLE_UNITS - d.min(15_000),
+                0,
+                0,
+                0,
+            ];
+            let sequence = k + 1;
+            let datagram = setpoint_v1(
+                Mode::Active,
+                sequence,
+                u64::from(sequence) * 1_000_000,
+                3,
+                units,
+            );
+            sim.on_datagram(&datagram);
+            sim.step();
+            if first_rate.is_none() && sim.violations(ViolationKind::TiltRate) > 0 {
+                first_rate = Some(k);
+            }
+        }
+        assert!(
+            first_rate.is_some_and(|k| k <= 2 * sim.acceleration_half_window as u32 + 1),
+            "{first_rate:?}"
+        );
+        assert!(sim.violations(ViolationKind::Tilt) > 0);
+        // Heave at the same stroke speed: no tilt at all.
+        let mut heave = PlcSim::new(settings()).unwrap();
+        stream(&mut heave, 1, 150, |k| MIDDLE_UNITS + 90 * k as i32);
+        assert_eq!(heave.violations(ViolationKind::TiltRate), 0);
+        assert_eq!(heave.violations(ViolationKind::Tilt), 0);
+    }
+
+    /// The judge's kinematics and the host's (efds_ik, independent code) agree on the
+    /// roll and pitch of random strokes of the default rig.
+    #[test]
+    fn the_judges_attitude_agrees_with_the_hosts_forward_kinematics() {
+        use rand::{Rng, SeedableRng};
+        let platform = PlatformParams::default();
+        let mut judge = RpsAttitude::new(&platform).unwrap();
+        let mut host = efds_ik::Ik::new(&platform).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..300 {
+            let strokes: [f64; 3] = [
+                rng.gen_range(0.08..0.27),
+                rng.gen_range(0.08..0.27),
+                rng.gen_range(0.08..0.27),
+            ];
+            let (roll, pitch) = judge.roll_pitch(&strokes).unwrap();
+            let pose = host.forward(&strokes).unwrap().pose;
+            assert!(
+                (roll - pose.roll_rad).abs() < 1e-7,
+                "{strokes:?}: roll {roll} vs {}",
+                pose.roll_rad
+            );
+            assert!(
+                (pitch - pose.pitch_rad).abs() < 1e-7,
+                "{strokes:?}: pitch {pitch} vs {}",
+                pose.pitch_rad
+            );
+        }
     }
 
     #[test]
