@@ -297,7 +297,7 @@ impl_sample!(WatchdogStatus, 3, 232);
 /// The PLC's status as plc-udp last received it, plus the link's own counters.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::PlcStatus.v2")]
+#[type_name("efds::PlcStatus.v3")]
 pub struct PlcStatus {
     /// Common header (tick of the last approved setpoint sent).
     pub header: SampleHeader,
@@ -315,6 +315,8 @@ pub struct PlcStatus {
     pub setpoints_rejected: u64,
     /// Setpoints not sent before the next tick's deadline.
     pub send_deadline_misses: u64,
+    /// Datagrams whose `send` failed (EAGAIN, ENETUNREACH, ...): counted, never fatal.
+    pub send_errors: u64,
     /// End-to-end latency over the last report interval (vehicle tick deadline to `send`
     /// returned), 50th percentile, ns.
     pub e2e_latency_p50_ns: u64,
@@ -341,7 +343,7 @@ pub struct PlcStatus {
     /// The PLC's fault bits.
     pub fault_bits: u32,
 }
-impl_sample!(PlcStatus, 2, 224);
+impl_sample!(PlcStatus, 3, 232);
 
 /// A command of the operator or the supervisor to the watchdog.
 #[repr(C)]
@@ -454,7 +456,7 @@ mod tests {
         );
         assert_eq!(
             core::mem::size_of::<PlcStatus>(),
-            48 + 6 * 8 + 14 * 8 + 4 * 4
+            48 + 6 * 8 + 15 * 8 + 4 * 4
         );
         assert_eq!(core::mem::size_of::<StageHeartbeat>(), 48 + 6 * 8 + 6 * 4);
     }

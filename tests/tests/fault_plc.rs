@@ -63,8 +63,8 @@ fn plc_event_drive(tag: &str, event_key: &str, at_s: f64, started: bool, expecte
     } else {
         "fault"
     };
-    assert_eq!(held["plc"]["plc_state"], plc_state, "{held}");
-    let strokes_before = held["plc"]["actual_stroke_m"].clone();
+    assert_eq!(held["plc_link"]["plc_state"], plc_state, "{held}");
+    let strokes_before = held["plc_link"]["actual_stroke_m"].clone();
     // A start is refused while in e-stop or fault.
     rig.operator(&["start"]);
     std::thread::sleep(Duration::from_millis(300));
@@ -78,7 +78,7 @@ fn plc_event_drive(tag: &str, event_key: &str, at_s: f64, started: bool, expecte
         state == "stopped" || state == "parked",
         "after the reset: {after_reset}"
     );
-    let plc_after = after_reset["plc"]["plc_state"].as_str().unwrap_or("?");
+    let plc_after = after_reset["plc_link"]["plc_state"].as_str().unwrap_or("?");
     assert!(
         plc_after == "off" || plc_after == "parked",
         "the PLC after the reset: {after_reset}"
@@ -89,7 +89,7 @@ fn plc_event_drive(tag: &str, event_key: &str, at_s: f64, started: bool, expecte
         .unwrap_or_default()
         .iter()
         .zip(
-            after_reset["plc"]["actual_stroke_m"]
+            after_reset["plc_link"]["actual_stroke_m"]
                 .as_array()
                 .cloned()
                 .unwrap_or_default(),

@@ -33,6 +33,9 @@ pub struct WatchdogParams {
     /// A start is accepted only while the PLC reports parked with every actual stroke this
     /// close to the middle, m.
     pub start_plc_tolerance_m: f64,
+    /// A `PlcStatus` sample older than this (its publish time to now) counts as a PLC that
+    /// does not follow (a frozen or dead plc-udp), ms; plc-udp publishes every 10 ms.
+    pub plc_status_max_age_ms: f64,
     /// A command older than this (origin time to now) is stale, ms.
     pub stale_after_ms: f64,
     /// Without a fresh command for this long while active, the watchdog faults and parks, ms.
@@ -65,6 +68,7 @@ impl Default for WatchdogParams {
             max_tilt_acceleration_deg_s2: 300.0,
             start_request_timeout_ms: 1000.0,
             start_plc_tolerance_m: 0.0005,
+            plc_status_max_age_ms: 50.0,
             stale_after_ms: 10.0,
             park_after_stale_ms: 50.0,
             persistent_breach_commands: 20,
@@ -133,6 +137,12 @@ impl WatchdogParams {
             self.start_plc_tolerance_m,
             0.0,
             0.01,
+        )?;
+        check::in_range(
+            "watchdog.plc_status_max_age_ms",
+            self.plc_status_max_age_ms,
+            20.0,
+            10_000.0,
         )?;
         check::in_range("watchdog.stale_after_ms", self.stale_after_ms, 1.0, 1000.0)?;
         check::in_range(

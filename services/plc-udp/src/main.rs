@@ -42,6 +42,7 @@ struct Link {
     format: PlcFormat,
     sequence: u32,
     datagrams_sent: u64,
+    send_errors: u64,
 }
 
 impl Link {
@@ -57,9 +58,8 @@ impl Link {
                 };
                 let mut buffer = [0u8; SETPOINT_V1_LEN];
                 encode_setpoint_v1(&frame, &mut buffer).context("cannot encode a setpoint")?;
-                self.socket
-                    .send_to(&buffer, self.plc)
-                    .with_context(|| format!("cannot send to the PLC at {}", self.plc))?;
+                let sent = self.socket.send_to(&buffer, self.plc);
+                self.count_send(sent);
             }
             PlcFormat::Bare => {
                 // The bare format has no mode: park and e-stop cannot be expressed, so only
@@ -67,14 +67,28 @@ impl Link {
                 let mut buffer = [0u8; BARE_MAX_LEN];
                 let len = encode_bare(&cleared.stroke_m[..cleared.actuator_count], &mut buffer)
                     .context("cannot encode a setpoint")?;
-                self.socket
-                    .send_to(&buffer[..len], self.plc)
-                    .with_context(|| format!("cannot send to the PLC at {}", self.plc))?;
+                let sent = self.socket.send_to(&buffer[..len], self.plc);
+                self.count_send(sent);
             }
         }
         self.sequence = self.sequence.wrapping_add(1);
         self.datagrams_sent += 1;
         Ok(())
+    }
+
+    /// A failed send (EAGAIN on a full socket buffer, ENETUNREACH, ...) is counted and
+    /// reported, never the end of plc-udp: the next setpoint is sent again 1 ms later, the
+    /// park is repeated, and the PLC parks on its own timeout if nothing gets through.
+    fn count_send(&mut self, sent: std::io::Result<usize>) {
+        if let Err(err) = sent {
+            self.send_errors += 1;
+            if self.send_errors.is_power_of_two() {
+                eprintln!(
+                    "plc-udp: cannot send to the PLC at {}: {err}; {} send errors so far",
+                    self.plc, self.send_errors
+                );
+            }
+        }
     }
 }
 
@@ -96,6 +110,7 @@ fn run() -> anyhow::Result<()> {
         format: config.plc.format,
         sequence: 0,
         datagrams_sent: 0,
+        send_errors: 0,
     };
 
     let prefix = context.prefix();
@@ -248,6 +263,7 @@ fn run() -> anyhow::Result<()> {
             status.header.t_input_publish_ns = last_input_publish_ns;
             status.header.t_input_receive_ns = last_input_receive_ns;
             status.datagrams_sent = link.datagrams_sent;
+            status.send_errors = link.send_errors;
             status.send_deadline_misses = stats.deadline_misses;
             status.setpoints_rejected = guard.total_rejections();
             status.e2e_latency_p50_ns = window.quantile_ns(0.5);

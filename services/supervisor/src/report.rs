@@ -185,6 +185,7 @@ impl RunReport {
                 "status_foreign": p.status_foreign,
                 "setpoints_rejected": p.setpoints_rejected,
                 "send_deadline_misses": p.send_deadline_misses,
+                "send_errors": p.send_errors,
                 "link_state": PlcLinkState::from_code(p.link_state).map_or("?", PlcLinkState::as_str),
                 "plc_state": PlcState::from_code(p.plc_state).map_or("?", PlcState::as_str),
             })

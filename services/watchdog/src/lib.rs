@@ -85,6 +85,7 @@ struct Limits {
     driver_input_stale_ns: u64,
     start_request_ns: u64,
     start_plc_tolerance_m: f64,
+    plc_status_max_age_ns: u64,
 }
 
 /// One finding of the command check.
@@ -202,6 +203,7 @@ impl Watchdog {
             driver_input_stale_ns: (params.driver_input_stale_ms * 1e6) as u64,
             start_request_ns: (params.start_request_timeout_ms * 1e6) as u64,
             start_plc_tolerance_m: params.start_plc_tolerance_m,
+            plc_status_max_age_ns: (params.plc_status_max_age_ms * 1e6) as u64,
         };
         let mut axes = [Axis::default(); MAX_ACTUATORS];
         for axis in axes.iter_mut().take(limits.actuator_count) {
@@ -338,8 +340,16 @@ impl Watchdog {
         self.queue_len > 0
     }
 
+    /// The PLC's state as far as the watchdog can trust it: the state plc-udp reports
+    /// while its link is live and its sample is fresh; a sample older than
+    /// `plc_status_max_age_ms` (plc-udp frozen or dead) is a PLC that does not follow.
     fn plc_state(&self) -> Option<PlcState> {
-        self.plc.as_ref().map(plc_state_from_status)
+        let status = self.plc.as_ref()?;
+        let now_ns = self.last_step_ns.unwrap_or(0);
+        if now_ns.saturating_sub(status.header.t_publish_ns) > self.limits.plc_status_max_age_ns {
+            return Some(PlcState::Off);
+        }
+        Some(plc_state_from_status(status))
     }
 
     fn apply_queued_operator(&mut self, now_ns: u64) {
@@ -714,8 +724,9 @@ impl Watchdog {
     /// parked with its actual strokes at the middle (when a PLC is known: replays and
     /// benches run without one). Records why not.
     fn start_allowed(&mut self, fresh: bool) -> bool {
+        let plc_state = self.plc_state();
         if let Some(status) = &self.plc {
-            if plc_state_from_status(status) != PlcState::Parked {
+            if plc_state != Some(PlcState::Parked) {
                 self.start_refusal = StartRefusal::PlcNotParked;
                 return false;
             }

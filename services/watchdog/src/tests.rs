@@ -29,13 +29,16 @@ fn command(tick: u64, strokes_m: [f64; 3], velocities_m_s: [f64; 3]) -> Actuator
     command
 }
 
-/// A live PLC link reporting `state` with the actuators at the middle.
+/// A live PLC link reporting `state` with the actuators at the middle. Its publish time is
+/// "never old" (the far future) so that one sample serves every step of a test; the age
+/// check has its own test.
 fn plc(state: PlcState) -> PlcStatus {
     let mut status = PlcStatus {
         link_state: PlcLinkState::Ok.code(),
         plc_state: state.code(),
         ..PlcStatus::default()
     };
+    status.header.t_publish_ns = u64::MAX / 2;
     status.actual_stroke_m[..3].copy_from_slice(&[0.175; 3]);
     status
 }
@@ -1675,4 +1678,38 @@ fn a_start_button_held_by_a_restarted_input_starts_nothing() {
     wd.note_driver_input(&input);
     wd.step(100 * PERIOD_NS, None, Some(&still_command(100)), None);
     assert_eq!(wd.state(), WatchdogState::SoftStart);
+}
+
+/// A frozen plc-udp: its last PlcStatus said the PLC follows, but the sample ages. Older
+/// than `plc_status_max_age_ms` it is a PLC that does not follow, and after the grace time
+/// the watchdog faults and parks.
+#[test]
+fn a_frozen_plc_status_is_a_plc_that_does_not_follow() {
+    let params = WatchdogParams::default();
+    let mut wd = watchdog();
+    let mut tick = run_to_active(&mut wd);
+    let mut frozen = plc(PlcState::Active);
+    frozen.header.t_publish_ns = tick * PERIOD_NS;
+    let frozen_at_ns = tick * PERIOD_NS;
+    while wd.state() == WatchdogState::Active {
+        tick += 1;
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&sine_command(tick)),
+            Some(&frozen),
+        );
+        assert!(
+            tick * PERIOD_NS - frozen_at_ns < 1_000_000_000,
+            "never faulted"
+        );
+    }
+    assert_eq!(wd.state(), WatchdogState::Fault);
+    let waited_ns = tick * PERIOD_NS - frozen_at_ns;
+    let age_ns = (params.plc_status_max_age_ms * 1e6) as u64;
+    assert!(
+        (age_ns + PLC_NOT_FOLLOWING_NS..=age_ns + PLC_NOT_FOLLOWING_NS + 3 * PERIOD_NS)
+            .contains(&waited_ns),
+        "{waited_ns} ns"
+    );
 }

@@ -349,6 +349,7 @@ struct Counters {
     violations: [u64; ViolationKind::ALL.len()],
     comm_timeouts: u64,
     refused_after_timeout: u64,
+    refused_in_own_stop: u64,
     mode_changes: u64,
     state_changes: u64,
 }
@@ -362,6 +363,9 @@ pub struct PlcSim {
     comm_timeout_steps: u64,
     status_period_steps: u64,
     acceleration_half_window: usize,
+    /// Until this step, datagrams refused in a PLC's own e-stop or fault are not the
+    /// host's violation (it has not heard of it yet).
+    own_stop_grace_until_step: u64,
     /// The judge's own kinematics of the rig (rps3 only; other mechanisms: no tilt check).
     attitude: Option<RpsAttitude>,
     actuators: [ActuatorState; SLOTS],
@@ -457,6 +461,7 @@ impl PlcSim {
             status_period_steps: steps_for(params.status_period_ms),
             history: History::with_capacity(2 * acceleration_half_window + 1),
             acceleration_half_window,
+            own_stop_grace_until_step: 0,
             attitude: RpsAttitude::new(&settings.platform),
             settings,
             model,
@@ -578,8 +583,10 @@ impl PlcSim {
                 actuator.velocity_m_s = 0.0;
             }
             self.set_state(State::EStop);
+            self.own_stop_grace_until_step = self.steps + self.comm_timeout_steps;
         }
         if due(self.settings.params.drive_fault_at_s) && self.state != State::EStop {
+            self.own_stop_grace_until_step = self.steps + self.comm_timeout_steps;
             self.history.clear();
             self.holding = false;
             for actuator in self.actuators.iter_mut() {
@@ -733,14 +740,7 @@ impl PlcSim {
                 self.history.clear();
                 match self.state {
                     State::EStop => {
-                        self.violation(
-                            setpoint,
-                            ViolationKind::EStopExit,
-                            None,
-                            f64::from(Mode::Hold.word()),
-                            None,
-                        );
-                        return Disposition::Dropped;
+                        return self.refuse_in_stop(setpoint, Mode::Hold);
                     }
                     State::Parked | State::Off | State::Fault => {}
                     State::Active | State::Parking => {
@@ -759,14 +759,7 @@ impl PlcSim {
                 // Only the reset leaves an e-stop or a fault: a host that parks instead
                 // would release it by itself.
                 if matches!(self.state, State::EStop | State::Fault) {
-                    self.violation(
-                        setpoint,
-                        ViolationKind::EStopExit,
-                        None,
-                        f64::from(Mode::Park.word()),
-                        None,
-                    );
-                    return Disposition::Dropped;
+                    return self.refuse_in_stop(setpoint, Mode::Park);
                 }
                 if !matches!(self.state, State::Parked | State::Parking) {
                     self.start_parking(ParkCause::ParkCommand);
@@ -823,14 +816,8 @@ impl PlcSim {
             self.counters.refused_after_timeout += 1;
             return refuse(self);
         }
-        if self.state == State::EStop {
-            self.violation(
-                setpoint,
-                ViolationKind::EStopExit,
-                None,
-                f64::from(Mode::Active.word()),
-                None,
-            );
+        if matches!(self.state, State::EStop | State::Fault) {
+            self.refuse_in_stop(setpoint, Mode::Active);
             return refuse(self);
         }
         let half_unit_m = 0.5 * UNIT_M;
@@ -933,6 +920,25 @@ impl PlcSim {
                 Some(rate_limit_rad_s),
             );
         }
+    }
+
+    /// A datagram other than e-stop or reset while in e-stop or fault: refused. It is a
+    /// violation (`e-stop-exit`) unless the PLC entered the state by itself less than one
+    /// communication timeout ago: the host learns of the PLC's own e-stop or fault only
+    /// from the next status datagrams, and until then goes on with what it sent.
+    fn refuse_in_stop(&mut self, setpoint: &Setpoint, mode: Mode) -> Disposition {
+        if self.steps < self.own_stop_grace_until_step {
+            self.counters.refused_in_own_stop += 1;
+        } else {
+            self.violation(
+                setpoint,
+                ViolationKind::EStopExit,
+                None,
+                f64::from(mode.word()),
+                None,
+            );
+        }
+        Disposition::Dropped
     }
 
     fn check_mode_jump(&mut self, setpoint: &Setpoint, stroke_m: &[f64; SLOTS]) {
@@ -1170,6 +1176,7 @@ impl PlcSim {
             last_accepted_sequence: self.last_accepted_sequence,
             comm_timeouts: counters.comm_timeouts,
             refused_after_timeout: counters.refused_after_timeout,
+            refused_in_own_stop: counters.refused_in_own_stop,
             mode_changes: counters.mode_changes,
             state_changes: counters.state_changes,
             last_parking: self.last_parking,
@@ -1234,6 +1241,9 @@ pub struct SimReport {
     pub comm_timeouts: u64,
     /// Active setpoints refused because the comm timeout was not yet acknowledged by park.
     pub refused_after_timeout: u64,
+    /// Datagrams refused while the PLC was in its own e-stop or fault, before the host
+    /// could have heard of it (within one communication timeout): not violations.
+    pub refused_in_own_stop: u64,
     /// Changes of the mode word between consecutive admitted datagrams.
     pub mode_changes: u64,
     /// Changes of the PLC's state.
