@@ -217,6 +217,9 @@ coded_enum! {
         /// The approved path's own step had to be shortened to keep the tilt or the
         /// tilt rate of its strokes within the limits (counted, not a fault).
         PathAttitude = 13 => "path-attitude",
+        /// The command's origin time is in the future (beyond 1 ms): a foreign or broken
+        /// clock; a future origin would make a stale command look fresh.
+        FutureOrigin = 14 => "future-origin",
     }
 }
 

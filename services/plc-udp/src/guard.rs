@@ -3,6 +3,8 @@
 use efds_config::{PlatformParams, WatchdogParams};
 use shared_types::{ApprovedSetpoint, SetpointMode, MAX_ACTUATORS};
 
+/// How far a publish time may lie ahead of this guard's clock, ns.
+const FUTURE_TOLERANCE_NS: u64 = 1_000_000;
 /// Tolerance of the speed check for rounding, m (one wire unit is 0.01 mm).
 const SPEED_TOLERANCE_M: f64 = 2e-5;
 /// Relative tolerance of the speed check: the watchdog times its path by when it woke,
@@ -34,11 +36,15 @@ pub enum Rejection {
     /// The mode code is unknown.
     #[error("unknown mode")]
     Mode,
+    /// The publish time lies in the future (beyond 1 ms): it would make a stale
+    /// setpoint look fresh and buy a larger step.
+    #[error("the setpoint's publish time is in the future")]
+    FutureTime,
 }
 
 impl Rejection {
     /// Every kind, for counters.
-    pub const ALL: [Rejection; 7] = [
+    pub const ALL: [Rejection; 8] = [
         Rejection::ActuatorCount,
         Rejection::NotFinite,
         Rejection::Range,
@@ -46,6 +52,7 @@ impl Rejection {
         Rejection::Sequence,
         Rejection::Stale,
         Rejection::Mode,
+        Rejection::FutureTime,
     ];
 }
 
@@ -70,7 +77,8 @@ pub struct LinkGuard {
     tick_period_s: f64,
     stale_ns: u64,
     last_sequence: Option<u32>,
-    last_sent: Option<([f64; MAX_ACTUATORS], u64)>,
+    /// The last cleared strokes, their publish time and when this guard cleared them.
+    last_sent: Option<([f64; MAX_ACTUATORS], u64, u64)>,
     rejections: [u64; Rejection::ALL.len()],
 }
 
@@ -110,7 +118,7 @@ impl LinkGuard {
 
     /// The last strokes that were cleared for sending, if any.
     pub fn last_sent_stroke_m(&self) -> Option<[f64; MAX_ACTUATORS]> {
-        self.last_sent.map(|(strokes, _)| strokes)
+        self.last_sent.map(|(strokes, _, _)| strokes)
     }
 
     /// Check one approved setpoint at time `now_ns`. On success the setpoint becomes the
@@ -119,7 +127,7 @@ impl LinkGuard {
         let result = self.judge(now_ns, sample);
         match result {
             Ok(cleared) => {
-                self.last_sent = Some((cleared.stroke_m, sample.header.t_publish_ns));
+                self.last_sent = Some((cleared.stroke_m, sample.header.t_publish_ns, now_ns));
             }
             Err(kind) => {
                 if let Some(i) = Rejection::ALL.iter().position(|k| *k == kind) {
@@ -167,15 +175,23 @@ impl LinkGuard {
         if now_ns.saturating_sub(sample.header.t_publish_ns) > self.stale_ns {
             return Err(Rejection::Stale);
         }
+        if sample.header.t_publish_ns > now_ns.saturating_add(FUTURE_TOLERANCE_NS) {
+            return Err(Rejection::FutureTime);
+        }
         if !strokes.iter().all(|s| s.is_finite()) {
             return Err(Rejection::NotFinite);
         }
         if !usable {
             return Err(Rejection::Range);
         }
-        if let Some((last, last_ns)) = self.last_sent {
-            let elapsed_s = (sample.header.t_publish_ns.saturating_sub(last_ns) as f64 * 1e-9)
-                .max(self.tick_period_s);
+        if let Some((last, last_ns, cleared_ns)) = self.last_sent {
+            // By the publish times, but never more than this guard's clock saw pass.
+            let elapsed_ns = sample
+                .header
+                .t_publish_ns
+                .saturating_sub(last_ns)
+                .min(now_ns.saturating_sub(cleared_ns));
+            let elapsed_s = (elapsed_ns as f64 * 1e-9).max(self.tick_period_s);
             let allowed_m = self.speed_m_s * elapsed_s * SPEED_TOLERANCE_RATIO + SPEED_TOLERANCE_M;
             if strokes
                 .iter()
@@ -284,6 +300,28 @@ mod tests {
         let cleared = g.check(2 * MS, &s).unwrap();
         assert_eq!(cleared.mode, SetpointMode::EStop);
         assert_eq!(&cleared.stroke_m[..3], &[0.2, 0.175, 0.175]);
+    }
+
+    /// A publish time 100 ms ahead is refused (it would look fresh for 100 ms and allow
+    /// 100 mm of step); a step is judged on the time this guard saw pass, so a publish
+    /// time within the tolerance buys nothing either.
+    #[test]
+    fn a_future_publish_time_is_refused_and_buys_no_step() {
+        let mut g = guard();
+        let ok = setpoint(1, MS, [0.175; 3], SetpointMode::Active);
+        g.check(MS, &ok).unwrap();
+        let future = setpoint(2, 102 * MS, [0.275; 3], SetpointMode::Active);
+        assert_eq!(g.check(2 * MS, &future), Err(Rejection::FutureTime));
+        assert_eq!(g.rejections(Rejection::FutureTime), 1);
+        // 1.8 mm "published" 1.9 ms after the last (0.9 ms ahead of this clock), checked
+        // 1 ms after it: too fast for the 1 ms that passed.
+        let early = setpoint(
+            3,
+            MS + MS + 9 * MS / 10,
+            [0.1768, 0.175, 0.175],
+            SetpointMode::Active,
+        );
+        assert_eq!(g.check(2 * MS, &early), Err(Rejection::Speed));
     }
 
     #[test]

@@ -57,6 +57,9 @@ const BRAKING_FRACTION: f64 = 0.5;
 /// strokes reproduce its pose to ~1e-9; ten times these is gross.
 const POSE_MISMATCH_RAD: f64 = 1e-3;
 const POSE_MISMATCH_M: f64 = 1e-3;
+/// How far a command's origin may lie ahead of the watchdog's clock, ns (one period of
+/// scheduling between the stamp and the check; the clocks are the same host clock).
+const FUTURE_ORIGIN_TOLERANCE_NS: u64 = 1_000_000;
 /// Operator commands and button intents waiting for the next step (an e-stop waits apart
 /// and is never dropped).
 const OPERATOR_QUEUE: usize = 8;
@@ -574,6 +577,9 @@ impl Watchdog {
         if now_ns.saturating_sub(command.header.t_origin_ns) > limits.stale_ns {
             hit(&mut self.limit_hits, LimitKind::Stale, false);
         }
+        if command.header.t_origin_ns > now_ns.saturating_add(FUTURE_ORIGIN_TOLERANCE_NS) {
+            hit(&mut self.limit_hits, LimitKind::FutureOrigin, false);
+        }
         if command.reachable == 0 {
             hit(&mut self.limit_hits, LimitKind::Unreachable, false);
         }
@@ -636,12 +642,16 @@ impl Watchdog {
             );
         }
         if let Some(last) = &self.last_good {
-            let elapsed_s = (command
+            // The time between the two commands by their origins, but never more than
+            // the watchdog's own clock saw pass: an origin in the future must not buy a
+            // larger jump.
+            let origin_elapsed_ns = command
                 .header
                 .t_origin_ns
-                .saturating_sub(last.header.t_origin_ns) as f64
-                * 1e-9)
-                .max(self.tick_period_s);
+                .saturating_sub(last.header.t_origin_ns);
+            let wall_elapsed_ns = now_ns.saturating_sub(self.last_good_ns);
+            let elapsed_s =
+                (origin_elapsed_ns.min(wall_elapsed_ns) as f64 * 1e-9).max(self.tick_period_s);
             let allowed_m = limits.speed_m_s * elapsed_s + SPIKE_TOLERANCE_M;
             let jump_m = strokes
                 .iter()

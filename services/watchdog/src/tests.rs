@@ -644,6 +644,27 @@ fn cases() -> Vec<Case> {
             c.header.t_origin_ns = t * PERIOD_NS - 20 * PERIOD_NS;
             c
         }),
+        // 100 ms ahead of the clock, with a +100 mm step: refused (counted as a future
+        // origin and a spike), gross for the jump.
+        Case {
+            name: "future origin with a step",
+            kind: LimitKind::FutureOrigin,
+            gross: true,
+            also: Some(LimitKind::Spike),
+            gap_ms: 1,
+            params: default(),
+            prelude: still_command,
+            make: |t| {
+                let mut c = command(t, [0.275; 3], [0.0; 3]);
+                c.header.t_origin_ns = t * PERIOD_NS + 100 * PERIOD_NS;
+                c
+            },
+        },
+        case("future origin", LimitKind::FutureOrigin, false, |t| {
+            let mut c = still_command(t);
+            c.header.t_origin_ns = t * PERIOD_NS + 5 * PERIOD_NS;
+            c
+        }),
         case("unreachable", LimitKind::Unreachable, false, |t| {
             let mut c = still_command(t);
             c.reachable = 0;
