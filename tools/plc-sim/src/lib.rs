@@ -16,17 +16,20 @@
 //! - [`serve`]: the shell binding it to a UDP socket and a real 1 ms clock.
 //! - [`timing`]: when each datagram arrived (kernel stamps), its latency from the vehicle
 //!   tick and the period jitter of the stream, for the report and `latency-bench`.
+//! - [`interval_log`]: that latency as an HdrHistogram interval log (one histogram per
+//!   second), for endurance runs (`soak`).
 
 pub mod actuator;
 pub mod attitude;
 pub mod impair;
+pub mod interval_log;
 pub mod serve;
 pub mod sim;
 pub mod timing;
 pub mod wire;
 
 pub use impair::{Impairer, ImpairmentCounts};
-pub use serve::{serve, ExitReason, ServeOutcome, ShellCounters};
+pub use serve::{serve, serve_with_log, ExitReason, ServeOutcome, ShellCounters};
 pub use sim::{
     Disposition, ParkCause, ParkingRecord, PlcSim, SequenceError, SettingsError, SimReport,
     SimSettings, Violation, ViolationKind, WireFormat,

@@ -5,6 +5,9 @@
 //! SIGTERM or `--duration`, prints a summary and writes the JSON report (`--report`),
 //! also when it stops on an error. SIGUSR1 restarts the arrival timing (latency and
 //! period jitter of the datagrams, `arrival_timing` in the report) from that moment.
+//! `--interval-log FILE` (or the environment variable `EFDS_PLC_SIM_INTERVAL_LOG`, for a
+//! plc-sim the supervisor starts) writes the end-to-end latency as an HdrHistogram
+//! interval log, one histogram per `--interval-ms` (interval_log.rs).
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
@@ -16,7 +19,8 @@ use std::time::Duration;
 use anyhow::{bail, Context};
 use clap::Parser;
 use efds_config::Config;
-use efds_plc_sim::{serve, ExitReason, PlcSim, ServeOutcome, SimSettings};
+use efds_plc_sim::interval_log::IntervalLog;
+use efds_plc_sim::{serve_with_log, ExitReason, PlcSim, ServeOutcome, SimSettings};
 use serde::Serialize;
 
 /// A simulated PLC speaking EFDS protocol v1 (or the bare format) on UDP.
@@ -38,7 +42,18 @@ struct Cli {
     /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
     #[arg(long, value_name = "SECS")]
     duration: Option<f64>,
+    /// Write the end-to-end latency of every timed datagram as an HdrHistogram interval
+    /// log here (default: the file named by EFDS_PLC_SIM_INTERVAL_LOG, if set; else none).
+    #[arg(long, value_name = "FILE")]
+    interval_log: Option<PathBuf>,
+    /// Length of one interval of the interval log, ms (10 to 3600000).
+    #[arg(long, value_name = "MS", default_value_t = 1000)]
+    interval_ms: u64,
 }
+
+/// The environment variable that asks for the interval log when plc-sim is started by
+/// the supervisor (which passes only --config and --report).
+const INTERVAL_LOG_ENV: &str = "EFDS_PLC_SIM_INTERVAL_LOG";
 
 /// The JSON report: the simulator's counts, the shell's, and why it stopped.
 #[derive(Debug, Serialize)]
@@ -54,6 +69,8 @@ struct Report {
     impairments: efds_plc_sim::ImpairmentCounts,
     /// Arrival latency and period jitter of the setpoint stream.
     arrival_timing: efds_plc_sim::timing::ArrivalReport,
+    /// The interval log of the end-to-end latency, if asked for.
+    interval_log: Option<efds_plc_sim::interval_log::IntervalLogReport>,
 }
 
 fn main() -> ExitCode {
@@ -119,6 +136,28 @@ fn run(cli: &Cli) -> anyhow::Result<(serde_json::Value, bool)> {
         ),
         Some(secs) => bail!("--duration {secs}: expected a positive number of seconds"),
     };
+    let interval_log_path = cli
+        .interval_log
+        .clone()
+        .or_else(|| std::env::var_os(INTERVAL_LOG_ENV).map(PathBuf::from))
+        .filter(|path| !path.as_os_str().is_empty());
+    if !(10..=3_600_000).contains(&cli.interval_ms) {
+        bail!(
+            "--interval-ms {} is not allowed: expected 10 to 3600000 ms",
+            cli.interval_ms
+        );
+    }
+    let interval_log = match &interval_log_path {
+        Some(path) => Some(
+            IntervalLog::create(
+                path,
+                cli.interval_ms * 1_000_000,
+                efds_runtime::clock::monotonic_ns(),
+            )
+            .with_context(|| format!("cannot create the interval log {}", path.display()))?,
+        ),
+        None => None,
+    };
     let settings = SimSettings::from_config(&config);
     let mut sim = PlcSim::new(settings).context("cannot set up the simulator")?;
 
@@ -136,7 +175,7 @@ fn run(cli: &Cli) -> anyhow::Result<(serde_json::Value, bool)> {
                 sim.report().format,
                 config.platform.actuator_count()
             );
-            serve(&socket, &mut sim, reply_to, duration, &stop)
+            serve_with_log(&socket, &mut sim, reply_to, duration, &stop, interval_log)
         }
         Err(err) => ServeOutcome {
             exit: ExitReason::Error(format!("cannot bind {listen}: {err}")),
@@ -149,6 +188,7 @@ fn run(cli: &Cli) -> anyhow::Result<(serde_json::Value, bool)> {
             },
             impairments: efds_plc_sim::ImpairmentCounts::default(),
             arrivals: Default::default(),
+            interval_log: interval_log.map(|log| log.finish(efds_runtime::clock::monotonic_ns())),
         },
     };
     let ok = !matches!(outcome.exit, ExitReason::Error(_));
@@ -160,6 +200,7 @@ fn run(cli: &Cli) -> anyhow::Result<(serde_json::Value, bool)> {
         shell: outcome.counters,
         impairments: outcome.impairments,
         arrival_timing: outcome.arrivals,
+        interval_log: outcome.interval_log,
     };
     print_summary(&report);
     if let ExitReason::Error(message) = &outcome.exit {
@@ -208,4 +249,16 @@ fn print_summary(report: &Report) {
         "  final state {}, strokes {:?} m",
         sim.final_state, sim.final_strokes_m
     );
+    if let Some(log) = &report.interval_log {
+        println!(
+            "  interval log {}: {} intervals of {} ms, {} merged{}",
+            log.path.display(),
+            log.intervals_written,
+            log.interval_ms,
+            log.intervals_merged,
+            log.error
+                .as_ref()
+                .map_or(String::new(), |e| format!(", error: {e}"))
+        );
+    }
 }

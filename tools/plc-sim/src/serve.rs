@@ -17,15 +17,21 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::impair::{Impairer, ImpairmentCounts};
+use crate::interval_log::{IntervalLog, IntervalLogReport};
 use crate::sim::{PlcSim, STEP_NS};
 use crate::timing::{self, ArrivalReport, ArrivalTiming};
 use crate::wire::STATUS_LEN;
+use efds_runtime::clock::monotonic_ns;
 
 /// Largest datagram read; anything longer is truncated to this and counted as a size
 /// error like any other datagram of the wrong size.
 const RECEIVE_BUFFER_LEN: usize = 2048;
 /// Most datagrams taken from the socket before a step (the host sends one per tick).
 const MAX_DATAGRAMS_PER_STEP: usize = 64;
+/// An interval of the interval log ends when a datagram stamped after its end arrives,
+/// or this long after its end on the loop's clock (an idle link): a datagram that
+/// arrived before the end is still read within it unless the loop stalled this long.
+const INTERVAL_CLOSE_SLACK_NS: u64 = 5_000_000;
 
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -75,6 +81,8 @@ pub struct ServeOutcome {
     pub impairments: ImpairmentCounts,
     /// When the datagrams arrived: latency from their tick, period jitter.
     pub arrivals: ArrivalReport,
+    /// The interval log of the end-to-end latency, if one was written.
+    pub interval_log: Option<IntervalLogReport>,
 }
 
 /// Run `sim` on `socket` until `stop` is set, `duration` has passed, or the socket
@@ -85,6 +93,18 @@ pub fn serve(
     reply_to: SocketAddr,
     duration: Option<Duration>,
     stop: &AtomicBool,
+) -> ServeOutcome {
+    serve_with_log(socket, sim, reply_to, duration, stop, None)
+}
+
+/// [`serve`], also writing every timed datagram's end-to-end latency to `interval_log`.
+pub fn serve_with_log(
+    socket: &UdpSocket,
+    sim: &mut PlcSim,
+    reply_to: SocketAddr,
+    duration: Option<Duration>,
+    stop: &AtomicBool,
+    mut interval_log: Option<IntervalLog>,
 ) -> ServeOutcome {
     let step = Duration::from_nanos(STEP_NS);
     let start = Instant::now();
@@ -108,6 +128,7 @@ pub fn serve(
             counters,
             impairments: impairer.counts(),
             arrivals: ArrivalReport::default(),
+            interval_log: interval_log.map(|log| log.finish(monotonic_ns())),
         };
     }
     // Arrival times from the kernel's stamps (the loop reads only at step boundaries).
@@ -119,6 +140,7 @@ pub fn serve(
                 counters,
                 impairments: impairer.counts(),
                 arrivals: ArrivalReport::default(),
+                interval_log: interval_log.map(|log| log.finish(monotonic_ns())),
             }
         }
     };
@@ -142,7 +164,11 @@ pub fn serve(
             match timing::receive(socket, &mut receive_buffer) {
                 Ok(arrival) => {
                     let datagram = receive_buffer.get(..arrival.len).unwrap_or(&receive_buffer);
-                    arrivals.record(datagram, &arrival);
+                    let latency_ns = arrivals.record(datagram, &arrival);
+                    if let (Some(log), Some(latency_ns)) = (interval_log.as_mut(), latency_ns) {
+                        log.rotate_if_due(arrival.arrival_ns);
+                        log.record(latency_ns);
+                    }
                     impairer.on_receive(steps, datagram, |d| {
                         sim.on_datagram(d);
                     });
@@ -156,6 +182,9 @@ pub fn serve(
                     _ => break 'run ExitReason::Error(format!("receive failed: {err}")),
                 },
             }
+        }
+        if let Some(log) = interval_log.as_mut() {
+            log.rotate_if_due(monotonic_ns().saturating_sub(INTERVAL_CLOSE_SLACK_NS));
         }
         while next_step <= now {
             if now.duration_since(next_step) >= step {
@@ -193,6 +222,7 @@ pub fn serve(
         counters,
         impairments: impairer.counts(),
         arrivals: arrivals.report(),
+        interval_log: interval_log.map(|log| log.finish(monotonic_ns())),
     }
 }
 

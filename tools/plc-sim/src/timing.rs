@@ -233,17 +233,14 @@ impl ArrivalTiming {
     }
 
     /// Record one datagram as it arrived (before any simulated link impairment): only
-    /// well-formed v1 setpoints carry the origin time; others are not timed.
-    pub fn record(&mut self, datagram: &[u8], arrival: &Arrival) {
+    /// well-formed v1 setpoints carry the origin time; others are not timed. Returns the
+    /// end-to-end latency recorded, ns (None: not timed).
+    pub fn record(&mut self, datagram: &[u8], arrival: &Arrival) -> Option<u64> {
         if reset_requested() {
             self.reset();
         }
-        let Ok(setpoint) = decode_setpoint_v1(datagram) else {
-            return;
-        };
-        let Some(t_origin_ns) = setpoint.t_origin_ns else {
-            return;
-        };
+        let setpoint = decode_setpoint_v1(datagram).ok()?;
+        let t_origin_ns = setpoint.t_origin_ns?;
         self.datagrams_timed += 1;
         if arrival.kernel_stamped {
             self.kernel_stamped += 1;
@@ -263,6 +260,7 @@ impl ArrivalTiming {
                 .saturating_record(jitter_ns.clamp(1, MAX_TRACKED_NS));
         }
         self.last_arrival_ns = Some(arrival.arrival_ns);
+        Some(latency_ns)
     }
 
     /// Forget everything recorded (keeps the allocations).
