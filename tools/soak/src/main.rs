@@ -344,8 +344,11 @@ fn run(cli: &Cli) -> anyhow::Result<bool> {
     problems.extend(supervisor.problems());
 
     let rows = memory_rows(&snapshots);
+    let intervals = read_log(&hlog_path).unwrap_or_else(|err| {
+        problems.push(format!("{err:#}"));
+        Vec::new()
+    });
     let (window_results, overall, before, after, straddling) = if snapshots.len() >= 2 {
-        let intervals = read_log(&hlog_path)?;
         let windowed = per_window(&intervals, t0_ns, window_ns, end_ns)?;
         let (w, o) = windows(&snapshots, &windowed, period_ns)?;
         (

@@ -166,6 +166,8 @@ pub struct SupervisorSummary {
     pub plc_comm_timeouts: u64,
     /// plc-sim's final state.
     pub plc_final_state: String,
+    /// plc-sim's interval log: intervals written and merged, error.
+    pub plc_interval_log: Value,
     /// How each process ended, by name.
     pub process_exits: BTreeMap<String, String>,
 }
@@ -212,6 +214,7 @@ impl SupervisorSummary {
             plc_sequence_errors: plc["sequence_errors"].as_u64().unwrap_or(0),
             plc_comm_timeouts: plc["comm_timeouts"].as_u64().unwrap_or(0),
             plc_final_state: text(&plc["final_state"]),
+            plc_interval_log: plc["interval_log"].clone(),
             process_exits: report["processes"]
                 .as_array()
                 .map(|ps| {
