@@ -346,12 +346,13 @@ pub fn table(
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:>6} {:>8} {:>8} {:>9} {:>7} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>9}",
+        "{:>6} {:>8} {:>8} {:>9} {:>7} {:>9} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>9}",
         "window",
         "from_s",
         "to_s",
         "ticks",
         "tick/s",
+        "sent",
         "e2e_miss",
         "tmr_miss",
         "late@plc",
@@ -366,12 +367,13 @@ pub fn table(
         let e = &w.end_to_end;
         let _ = writeln!(
             out,
-            "{:>6} {:>8.1} {:>8.1} {:>9} {:>7.1} {:>8} {:>8} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>6} {:>9}",
+            "{:>6} {:>8.1} {:>8.1} {:>9} {:>7.1} {:>9} {:>8} {:>8} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>6} {:>9}",
             w.window,
             w.from_s,
             w.to_s,
             w.ticks,
             w.tick_rate_hz,
+            w.datagrams_sent,
             w.deadline_misses,
             w.timer_deadline_misses,
             e.late,
