@@ -150,6 +150,8 @@ impl IntervalLog {
         let period_ms = period_ns / 1_000_000;
         let writer = std::thread::Builder::new()
             .name("plc-sim-hlog".into())
+            // Small: under mlockall a stack is resident; the deflate state is on the heap.
+            .stack_size(1 << 20)
             .spawn(move || write_log(file, &intervals, &spares, period_ms, now_ns))?;
         Ok(Self {
             path: path.to_path_buf(),
