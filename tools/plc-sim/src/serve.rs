@@ -28,9 +28,10 @@ use efds_runtime::clock::monotonic_ns;
 const RECEIVE_BUFFER_LEN: usize = 2048;
 /// Most datagrams taken from the socket before a step (the host sends one per tick).
 const MAX_DATAGRAMS_PER_STEP: usize = 64;
-/// An interval of the interval log ends when a datagram stamped after its end arrives,
-/// or this long after its end on the loop's clock (an idle link): a datagram that
-/// arrived before the end is still read within it unless the loop stalled this long.
+/// An interval of the interval log ends when a datagram stamped after its end is read,
+/// or, with the socket drained, this long after its end on the loop's clock (an idle
+/// link): a datagram that arrived before the end is read within it unless the loop
+/// stalled this long.
 const INTERVAL_CLOSE_SLACK_NS: u64 = 5_000_000;
 
 /// How a run ended.
@@ -160,6 +161,7 @@ pub fn serve_with_log(
             continue;
         }
         // Bounded, so that a flood cannot starve the clock; the rest waits a step.
+        let mut drained = false;
         for _ in 0..MAX_DATAGRAMS_PER_STEP {
             match timing::receive(socket, &mut receive_buffer) {
                 Ok(arrival) => {
@@ -174,7 +176,10 @@ pub fn serve_with_log(
                     });
                 }
                 Err(err) => match err.kind() {
-                    ErrorKind::WouldBlock | ErrorKind::TimedOut => break,
+                    ErrorKind::WouldBlock | ErrorKind::TimedOut => {
+                        drained = true;
+                        break;
+                    }
                     ErrorKind::Interrupted => {}
                     ErrorKind::ConnectionRefused | ErrorKind::ConnectionReset => {
                         counters.receive_errors += 1;
@@ -183,7 +188,9 @@ pub fn serve_with_log(
                 },
             }
         }
-        if let Some(log) = interval_log.as_mut() {
+        // On the loop's clock only with the socket drained: datagrams still queued after
+        // a long stall close the intervals by their own stamps.
+        if let (Some(log), true) = (interval_log.as_mut(), drained) {
             log.rotate_if_due(monotonic_ns().saturating_sub(INTERVAL_CLOSE_SLACK_NS));
         }
         while next_step <= now {
