@@ -24,6 +24,10 @@ pub const PROCESSES: [&str; 8] = [
     "plc-sim",
 ];
 
+/// Watchdog limit kinds that are counted but are not faults: `path-attitude` is the
+/// watchdog shortening its own path's step to stay within the tilt limits.
+pub const NOT_FAULTS: [&str; 1] = ["path-attitude"];
+
 /// One window (or the whole run).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct WindowResult {
@@ -241,7 +245,12 @@ impl SupervisorSummary {
                 self.plc_violations, self.plc_violations_by_kind
             ));
         }
-        let limit_hits: u64 = self.watchdog_faults_by_kind.values().sum();
+        let limit_hits: u64 = self
+            .watchdog_faults_by_kind
+            .iter()
+            .filter(|(kind, _)| !NOT_FAULTS.contains(&kind.as_str()))
+            .map(|(_, n)| n)
+            .sum();
         if limit_hits > 0 || self.watchdog_fault.is_some() {
             problems.push(format!(
                 "the watchdog counted {limit_hits} limit hits {:?}, latched fault {:?}",
@@ -530,6 +539,12 @@ mod tests {
         });
         let clean = SupervisorSummary::from_report(&report, Some(0));
         assert!(clean.problems().is_empty(), "{:?}", clean.problems());
+        // The watchdog shaping its own path is counted, not a fault.
+        let mut shaped = report.clone();
+        shaped["watchdog"]["faults"]["path-attitude"] = json!(7);
+        let shaped = SupervisorSummary::from_report(&shaped, Some(0));
+        assert_eq!(shaped.watchdog_faults_by_kind["path-attitude"], 7);
+        assert!(shaped.problems().is_empty(), "{:?}", shaped.problems());
         let mut bad = report.clone();
         bad["plc"]["violations"] = json!(2);
         bad["plc"]["violations_by_kind"]["speed"] = json!(2);
