@@ -10,14 +10,15 @@
 //! - mode active: follows the setpoints (state active); mode hold: holds where it is
 //!   (state active, or parked if parked); mode park: drives to the middle at the parking
 //!   speed (parking, then parked within `parked_tolerance_m`); mode e-stop: stops where
-//!   it is (state e-stop), and only mode park leaves e-stop;
+//!   it is (state e-stop), and only mode reset (4) leaves e-stop or fault, standing
+//!   still (parked at the middle, else off);
 //! - without an accepted datagram for `comm_timeout_ms` while active, parks by itself.
 //!
 //! What it judges (each counted by kind, the first ten kept in detail): malformed
 //! datagrams (dropped), sequence gaps, repeats and steps back (repeats and steps back are
 //! dropped, except as the restart of a link silent for the comm timeout), the actuator
 //! count, the stroke range, the speed and acceleration the stream implies, a switch to
-//! active away from the actual position, leaving e-stop other than by park, non-zero
+//! active away from the actual position, leaving e-stop or fault other than by reset, non-zero
 //! reserved fields and origin times that go back between active datagrams (equal times are
 //! allowed: the host may send several setpoints for one tick; the interval is then the
 //! nominal period). An active setpoint with the

@@ -101,9 +101,9 @@ pub enum State {
     Parked,
     /// Following setpoints or holding (mode active or hold).
     Active,
-    /// A fault inside the PLC (the simulator does not produce it yet).
+    /// A fault inside the PLC (the simulator's `drive_fault_at_s` test event).
     Fault,
-    /// Emergency stop: stopped where it was; only mode park leaves it.
+    /// Emergency stop: stopped where it was; only mode reset leaves it.
     EStop,
 }
 
