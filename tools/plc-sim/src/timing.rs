@@ -349,6 +349,10 @@ mod tests {
         let receiver = UdpSocket::bind("127.0.0.1:0").unwrap();
         let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
         assert!(enable_kernel_timestamps(&receiver));
+        // The kernel turns arrival stamping on through a deferred static key: a datagram
+        // sent right after the first socket asks for stamps may get its stamp only when it
+        // is read (seen here in 1 of 15 runs). Give it time, as plc-sim's start-up does.
+        std::thread::sleep(Duration::from_millis(100));
         let before_ns = clock_ns(libc::CLOCK_MONOTONIC);
         sender
             .send_to(&[1, 2, 3], receiver.local_addr().unwrap())
