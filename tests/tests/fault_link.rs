@@ -282,22 +282,34 @@ auto_start = false
         text.replace("[plc]\n", "[plc]\nsimulated = false\n"),
     )
     .unwrap();
+    // Built before the clock starts, so the drive below is not raced by the build.
+    let binaries = efds_system_tests::binaries_dir();
     let supervisor = std::thread::spawn({
         let rig_config = rig.config.clone();
         let report = rig.path("report.json");
         move || {
-            let output =
-                std::process::Command::new(efds_system_tests::binaries_dir().join("supervisor"))
-                    .arg("--config")
-                    .arg(&rig_config)
-                    .args(["--duration", "4", "--quiet", "--report"])
-                    .arg(&report)
-                    .output()
-                    .unwrap();
+            let output = std::process::Command::new(binaries.join("supervisor"))
+                .arg("--config")
+                .arg(&rig_config)
+                .args(["--duration", "4", "--quiet", "--report"])
+                .arg(&report)
+                .output()
+                .unwrap();
             (output, report)
         }
     });
-    std::thread::sleep(std::time::Duration::from_millis(2500));
+    // Send the start once the watchdog publishes its status (a start sent before it
+    // runs would reach nobody), however long the machine takes to start the pipeline.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    while std::time::Instant::now() < deadline {
+        let status = rig.operator(&["status", "--timeout", "0.5"]);
+        let status: serde_json::Value =
+            serde_json::from_slice(&status.stdout).unwrap_or(serde_json::Value::Null);
+        if status["watchdog"]["state"].is_string() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
     let started = rig.operator(&["start"]);
     eprintln!(
         "efds-operator start: {}",
