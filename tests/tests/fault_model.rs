@@ -245,7 +245,8 @@ fn sigstop_longer_than_the_stale_limit_faults_parks_and_recovers_on_operator_com
     let report = read_json(std::path::Path::new(&report_path));
     assert!(
         status.success(),
-        "an ordered stop after recovery is clean: {report}"
+        "an ordered stop after recovery is clean; not clean: {}\n{report}",
+        report["problems"]
     );
     assert!(
         report["watchdog"]["faults"]["stale"].as_u64().unwrap_or(0) >= 3,
@@ -337,7 +338,8 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
     let report = read_json(std::path::Path::new(&report_path));
     assert!(
         status.success(),
-        "an ordered stop after recovery is clean: {report}"
+        "an ordered stop after recovery is clean; not clean: {}\n{report}",
+        report["problems"]
     );
     for (_, kinds, _) in gross {
         assert!(

@@ -340,9 +340,11 @@ fn run() -> anyhow::Result<ExitCode> {
     }
     // Success: an ordered stop (duration or signal) with everything clean; a dead or
     // stalled process or a failed start-up is a failure even when the platform parked.
-    let ordered_stop = stop_reason == STOP_DURATION || stop_reason == STOP_SIGNAL;
-    let clean = report.clean() && ordered_stop;
-    Ok(if clean {
+    let problems = report.problems();
+    for problem in &problems {
+        eprintln!("supervisor: not clean: {problem}");
+    }
+    Ok(if problems.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
@@ -501,6 +503,7 @@ fn build_report(
         run_s,
         total_s,
         stop_reason: stop_reason.to_string(),
+        ordered_stop: stop_reason == STOP_DURATION || stop_reason == STOP_SIGNAL,
         parked,
         vehicle: observed.heartbeat(StageId::Vehicle).copied(),
         watchdog: observed.watchdog,

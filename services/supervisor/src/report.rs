@@ -106,6 +106,8 @@ pub struct RunReport {
     pub total_s: f64,
     /// Why the run stopped.
     pub stop_reason: String,
+    /// True when the stop was ordered (duration elapsed or SIGINT/SIGTERM).
+    pub ordered_stop: bool,
     /// True when the watchdog and the PLC reported parked before the stop.
     pub parked: bool,
     /// The vehicle's last heartbeat.
@@ -142,20 +144,47 @@ impl RunReport {
             .and_then(Value::as_u64)
     }
 
-    /// True when the platform parked without a latched fault, every process exited
-    /// cleanly, none had to be restarted, and the PLC saw no violation.
+    /// Why the run is not clean, one line each; empty when it parked without a latched
+    /// fault, every process exited cleanly, none had to be restarted, the PLC saw no
+    /// violation and the stop was ordered (duration or signal).
+    pub fn problems(&self) -> Vec<String> {
+        let mut problems = Vec::new();
+        if !self.ordered_stop {
+            problems.push(format!("stopped by {}", self.stop_reason));
+        }
+        if !self.parked {
+            problems.push("the platform did not report parked at the stop".to_string());
+        }
+        match self.watchdog.map(|w| (WatchdogState::from_code(w.state), w)) {
+            None => problems.push("no watchdog status was seen".to_string()),
+            Some((Some(WatchdogState::Fault | WatchdogState::EStop) | None, w)) => {
+                problems.push(format!(
+                    "watchdog ended in {} (fault kind {})",
+                    WatchdogState::from_code(w.state).map_or("?", WatchdogState::as_str),
+                    LimitKind::from_code(w.fault_limit).map_or("-", LimitKind::as_str)
+                ))
+            }
+            Some(_) => {}
+        }
+        for restart in &self.restarts {
+            problems.push(format!(
+                "{} was restarted at {:.1} s ({})",
+                restart.name, restart.t_s, restart.exit
+            ));
+        }
+        for process in self.processes.iter().filter(|p| !p.exited_ok) {
+            problems.push(format!("{} ended: {}", process.name, process.exit));
+        }
+        match self.plc_violations() {
+            Some(0) | None => {}
+            Some(n) => problems.push(format!("the PLC counted {n} violation(s)")),
+        }
+        problems
+    }
+
+    /// True when [`Self::problems`] finds nothing.
     pub fn clean(&self) -> bool {
-        let watchdog_ok = self.watchdog.is_some_and(|w| {
-            !matches!(
-                WatchdogState::from_code(w.state),
-                Some(WatchdogState::Fault | WatchdogState::EStop) | None
-            )
-        });
-        self.parked
-            && watchdog_ok
-            && self.restarts.is_empty()
-            && self.processes.iter().all(|p| p.exited_ok)
-            && self.plc_violations().unwrap_or(0) == 0
+        self.problems().is_empty()
     }
 
     /// The report as JSON.
@@ -230,6 +259,8 @@ impl RunReport {
             "timer_deadline_misses": self.vehicle.map_or(0, |b| b.deadline_misses),
             "stop_reason": self.stop_reason,
             "parked": self.parked,
+            "clean": self.clean(),
+            "problems": self.problems(),
             "restarts": self.restarts.iter().map(RestartReport::to_json).collect::<Vec<_>>(),
             "end_to_end_latency_us": latency,
             "processes": processes,
@@ -268,5 +299,84 @@ impl RunReport {
             plc["final_strokes_m"],
             self.parked
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parked_report() -> RunReport {
+        let watchdog = WatchdogStatus {
+            state: WatchdogState::Parked.code(),
+            ..WatchdogStatus::default()
+        };
+        RunReport {
+            run_s: 10.0,
+            total_s: 11.0,
+            stop_reason: "duration elapsed".to_string(),
+            ordered_stop: true,
+            parked: true,
+            vehicle: None,
+            watchdog: Some(watchdog),
+            plc_link: None,
+            plc_report: Some(json!({ "violations": 0 })),
+            processes: vec![ProcessReport {
+                name: "mca".to_string(),
+                pid: 7,
+                exit: "ok".to_string(),
+                exited_ok: true,
+                heartbeat: None,
+            }],
+            supervisor_placement: PlacementOutcome {
+                cpu: None,
+                policy: SchedPolicy::Other,
+                priority: 0,
+            },
+            restarts: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_parked_ordered_run_is_clean_and_each_problem_is_named() {
+        let report = parked_report();
+        assert!(report.clean(), "{:?}", report.problems());
+        assert_eq!(report.to_json()["clean"], true);
+
+        let mut report = parked_report();
+        report.restarts.push(RestartReport {
+            name: "mca".to_string(),
+            old_pid: 7,
+            exit: "signal 9".to_string(),
+            t_s: 3.25,
+            parked: true,
+            new_pid: Some(8),
+            watchdog_state: "parked".to_string(),
+            fault_limit: None,
+        });
+        report.processes[0].exited_ok = false;
+        report.processes[0].exit = "signal 9".to_string();
+        report.plc_report = Some(json!({ "violations": 2 }));
+        report.watchdog.as_mut().unwrap().state = WatchdogState::Fault.code();
+        report.watchdog.as_mut().unwrap().fault_limit = LimitKind::Spike.code();
+        report.parked = false;
+        report.ordered_stop = false;
+        report.stop_reason = "process ik sent no heartbeat for 1.2 s (stalled?)".to_string();
+        let problems = report.problems();
+        assert_eq!(problems.len(), 6, "{problems:#?}");
+        for needle in [
+            "stopped by process ik",
+            "did not report parked",
+            "watchdog ended in fault (fault kind spike)",
+            "mca was restarted at 3.2 s (signal 9)",
+            "mca ended: signal 9",
+            "2 violation",
+        ] {
+            assert!(
+                problems.iter().any(|p| p.contains(needle)),
+                "{needle}: {problems:#?}"
+            );
+        }
+        assert_eq!(report.to_json()["clean"], false);
     }
 }
