@@ -6,4 +6,5 @@
 //! counted and never sent. If approved setpoints stop, the shell tells the PLC to park.
 
 pub mod guard;
+pub mod link;
 pub mod protocol;

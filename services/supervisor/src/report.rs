@@ -155,7 +155,10 @@ impl RunReport {
         if !self.parked {
             problems.push("the platform did not report parked at the stop".to_string());
         }
-        match self.watchdog.map(|w| (WatchdogState::from_code(w.state), w)) {
+        match self
+            .watchdog
+            .map(|w| (WatchdogState::from_code(w.state), w))
+        {
             None => problems.push("no watchdog status was seen".to_string()),
             Some((Some(WatchdogState::Fault | WatchdogState::EStop) | None, w)) => {
                 problems.push(format!(

@@ -6,11 +6,12 @@
 //! transport between them differs.
 
 use anyhow::Context;
-use efds_config::Config;
+use efds_config::{Config, PlcFormat};
 use efds_ik::Ik;
 use efds_mca::Mca;
 use efds_plc_udp::guard::LinkGuard;
-use efds_plc_udp::protocol::{encode_setpoint_v1, SetpointFrame, SETPOINT_V1_LEN};
+use efds_plc_udp::link::{encode_datagram, LinkCore, LinkSettings, DATAGRAM_MAX_LEN};
+use efds_plc_udp::protocol::SETPOINT_V1_LEN;
 use efds_vehicle::VehicleModel;
 use efds_watchdog::Watchdog;
 use shared_types::{
@@ -231,44 +232,42 @@ impl WatchdogStage {
 
 /// plc-udp's part: the guard's re-check and the v1 encoding.
 pub struct EncoderStage {
-    guard: LinkGuard,
+    core: LinkCore,
     sequence: u32,
     /// Setpoints the guard refused.
     pub rejected: u64,
 }
 
 impl EncoderStage {
-    /// From the config.
+    /// From the config: plc-udp's own core ([`LinkCore`]) and encoder.
     pub fn new(config: &Config) -> Self {
+        let guard = LinkGuard::new(&config.watchdog, &config.platform, config.tick_period_s());
         Self {
-            guard: LinkGuard::new(&config.watchdog, &config.platform, config.tick_period_s()),
+            core: LinkCore::new(LinkSettings::from_config(config), guard, 0),
             sequence: 0,
             rejected: 0,
         }
     }
 
-    /// Check and encode; `None` (and counted) when the guard refuses.
+    /// Check and encode in the v1 format as plc-udp does; `None` (and counted) when the
+    /// guard refuses.
     pub fn encode(
         &mut self,
         now_ns: u64,
         setpoint: &ApprovedSetpoint,
     ) -> Option<[u8; SETPOINT_V1_LEN]> {
-        let Ok(cleared) = self.guard.check(now_ns, setpoint) else {
+        let out = self.core.step(now_ns, Some(setpoint), None);
+        if out.rejection.is_some() {
             self.rejected += 1;
-            return None;
-        };
+        }
+        // A refused setpoint after 50 ms of silence answers with the core's park: the
+        // bench measures setpoints only.
+        let datagram = out.datagram.filter(|_| out.rejection.is_none())?;
         self.sequence = self.sequence.wrapping_add(1);
-        let frame = SetpointFrame {
-            mode: cleared.mode,
-            sequence: self.sequence,
-            t_origin_ns: setpoint.header.t_origin_ns,
-            actuator_count: cleared.actuator_count,
-            stroke_m: cleared.stroke_m,
-        };
-        let mut buffer = [0_u8; SETPOINT_V1_LEN];
-        match encode_setpoint_v1(&frame, &mut buffer) {
-            Ok(_) => Some(buffer),
-            Err(_) => {
+        let mut buffer = [0_u8; DATAGRAM_MAX_LEN];
+        match encode_datagram(&datagram, PlcFormat::V1, self.sequence, &mut buffer) {
+            Ok(SETPOINT_V1_LEN) => buffer[..SETPOINT_V1_LEN].try_into().ok(),
+            _ => {
                 self.rejected += 1;
                 None
             }
