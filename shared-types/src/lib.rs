@@ -6,7 +6,7 @@
 //! cannot even open the service), has a compile-time size check, and starts with the same
 //! [`SampleHeader`].
 //!
-//! Conventions (MODELS.md §0): ISO 8855 frames (x forward, y left, z up), roll positive
+//! Conventions (docs/models.md §0): ISO 8855 frames (x forward, y left, z up), roll positive
 //! right side down, pitch positive nose down, yaw positive left. SI units everywhere; the
 //! unit is in every field name.
 //!
@@ -23,7 +23,7 @@ pub use codes::*;
 pub use samples::*;
 pub use services::*;
 
-/// Standard gravity used everywhere in EFDS (MODELS.md §0), m/s².
+/// Standard gravity used everywhere in EFDS (docs/models.md §0), m/s².
 pub const GRAVITY_M_S2: f64 = 9.81;
 
 /// The maximum number of actuators any sample can carry (a 6-DOF Stewart platform).

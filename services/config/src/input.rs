@@ -1,6 +1,6 @@
 //! `[input]`: where the driver input comes from, the scripted manoeuvres and their driver.
 //!
-//! The input process runs every `pipeline.input_period_ms` (20 ms, MODELS.md §1). Its source
+//! The input process runs every `pipeline.input_period_ms` (20 ms, docs/models.md §1). Its source
 //! is either a scripted manoeuvre driven by a path-following driver model (pure pursuit for
 //! the steering, PI on speed for the pedals) or the playback of a recorded CSV file.
 //!

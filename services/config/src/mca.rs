@@ -1,4 +1,4 @@
-//! `[mca]`: the motion-cueing algorithm (MODELS.md §5, §6).
+//! `[mca]`: the motion-cueing algorithm (docs/models.md §5, §6).
 //!
 //! Every gain, corner frequency, damping ratio, scale and limit of the classical
 //! washout of the 3-DOF rig (roll, pitch, heave) is a continuous-time parameter here;
@@ -17,7 +17,7 @@
 //!   roll and pitch), sized so that a 0.5 g vertical step peaks at about 25 mm inside
 //!   the 30 mm heave limit.
 //! - [`McaParams::dissertation`], the discrete filters printed as eq. 3.83–3.89 read back
-//!   into their continuous parameters (MODELS.md §6): first-order tilt low-passes
+//!   into their continuous parameters (docs/models.md §6): first-order tilt low-passes
 //!   ω = 1/0.7 rad/s (longitudinal) and 0.2 rad/s (lateral), a first-order pitch-rate
 //!   high-pass ω = 2/0.3 rad/s, second-order high-passes ω = 1 rad/s, ζ = 1 for the
 //!   accelerations (MCA 2). Where the print is garbled (roll rate eq. 3.88, vertical

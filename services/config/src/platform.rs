@@ -1,6 +1,6 @@
 //! `[platform]`: the mechanism, its joints and stroke limits.
 //!
-//! The default is the dissertation's rig (MODELS.md §1): three SEW linear actuators in a
+//! The default is the dissertation's rig (docs/models.md §1): three SEW linear actuators in a
 //! 3-RPS topology, actuator 1 rear, 2 front left, 3 front right, stroke 0–350 mm, middle
 //! 175 mm. The dissertation gives no joint coordinates; the geometry below fits its
 //! footprint (2.2 m × 1.35 m × 0.77 m) and reaches ±7° of roll and pitch within the

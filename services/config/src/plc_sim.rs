@@ -3,7 +3,7 @@
 //! The simulator takes its addresses and datagram format from `[plc]`, the stroke range
 //! from `[platform]`, the nominal datagram period from `pipeline.tick_period_us`; this
 //! section holds its actuator model and the limits it judges the datagram stream by.
-//! The defaults mirror the rig (MODELS.md §1): SEW SL2 linear motors at 1 m/s, the
+//! The defaults mirror the rig (docs/models.md §1): SEW SL2 linear motors at 1 m/s, the
 //! watchdog's 19.6 m/s² per actuator, a 20 ms position-loop lag, parking at 0.05 m/s.
 
 use serde::Deserialize;

@@ -1,4 +1,4 @@
-//! `[road]`: the road under the vehicle (MODELS.md §3): an ISO 8608 random profile of a
+//! `[road]`: the road under the vehicle (docs/models.md §3): an ISO 8608 random profile of a
 //! class A–H (or none: flat), a sinusoidal obstacle of eq. 3.20, or a recorded profile
 //! played back from a CSV file.
 //!
@@ -85,7 +85,7 @@ pub struct RoadParams {
     /// Seed of the random profile: the same seed gives the same road, bit for bit.
     pub seed: u64,
     /// Correlation coefficient of the right track with the left, 0 (independent, as
-    /// MODELS.md §3) to 1 (identical: no road-induced roll). The same at every
+    /// docs/models.md §3) to 1 (identical: no road-induced roll). The same at every
     /// wavelength: a simplification of real roads, whose coherence falls with frequency.
     pub track_correlation: f64,
     /// The random profile rises from 0 to its full height over this distance from the

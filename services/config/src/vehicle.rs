@@ -1,7 +1,7 @@
-//! `[vehicle]`: the vehicle model (MODELS.md §4.4, §4.2): the 14-DOF two-track model
+//! `[vehicle]`: the vehicle model (docs/models.md §4.4, §4.2): the 14-DOF two-track model
 //! (default, `[vehicle.two_track]` holds its own keys) or the nonlinear single track.
 //!
-//! The default car is a Golf IV class compact: MODELS.md §4.2 gives the mass (1300 kg) and
+//! The default car is a Golf IV class compact: docs/models.md §4.2 gives the mass (1300 kg) and
 //! the axle distances (l_v 1.11 m, l_h 1.23 m); everything else is a documented choice for
 //! such a car (1.6 l petrol, 75 kW, 150 N·m, front-wheel drive, 195/65 R15 tyres).
 //! Frames are ISO 8855 (x forward, y left, z up); positions of the driver's head are
@@ -11,20 +11,20 @@ use serde::Deserialize;
 
 use crate::{check, ConfigError};
 
-/// Gravity used by the consistency checks, m/s² (MODELS.md §0).
+/// Gravity used by the consistency checks, m/s² (docs/models.md §0).
 const GRAVITY_M_S2: f64 = 9.81;
 
 /// `[vehicle]`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct VehicleParams {
-    /// Which vehicle core runs: `"two-track"` (the 14-DOF model of MODELS.md §4.4, the
+    /// Which vehicle core runs: `"two-track"` (the 14-DOF model of docs/models.md §4.4, the
     /// default) or `"single-track"` (the nonlinear single track with load-transfer roll and
     /// pitch). Both share every key of `[vehicle]`; the two-track adds `[vehicle.two_track]`
     /// and takes its roll and pitch from the springs, so it ignores `roll_stiffness_nm_rad`,
     /// `roll_damping_nms_rad`, `pitch_stiffness_nm_rad` and `pitch_damping_nms_rad`.
     pub model: VehicleModelKind,
-    /// Total vehicle mass, kg (MODELS.md §4.2 m_v).
+    /// Total vehicle mass, kg (docs/models.md §4.2 m_v).
     pub mass_kg: f64,
     /// Sprung (body) mass that rolls and pitches, kg; the rest is the unsprung mass of
     /// wheels, brakes and axles (≈ 4 × 35 kg).
@@ -36,9 +36,9 @@ pub struct VehicleParams {
     pub roll_inertia_kg_m2: f64,
     /// Pitch inertia of the sprung mass about the pitch axis, kg·m².
     pub pitch_inertia_kg_m2: f64,
-    /// Distance from the CG to the front axle, m (MODELS.md §4.2 l_v).
+    /// Distance from the CG to the front axle, m (docs/models.md §4.2 l_v).
     pub cg_to_front_axle_m: f64,
-    /// Distance from the CG to the rear axle, m (MODELS.md §4.2 l_h).
+    /// Distance from the CG to the rear axle, m (docs/models.md §4.2 l_h).
     pub cg_to_rear_axle_m: f64,
     /// Height of the CG above the road, m; sets the longitudinal load transfer.
     pub cg_height_m: f64,
@@ -132,7 +132,7 @@ pub struct VehicleParams {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VehicleModelKind {
-    /// The 14-DOF two-track model (MODELS.md §4.4).
+    /// The 14-DOF two-track model (docs/models.md §4.4).
     #[default]
     TwoTrack,
     /// The nonlinear single-track model.
@@ -142,7 +142,7 @@ pub enum VehicleModelKind {
 /// `[vehicle.two_track]`: suspension, track widths and tyre details of the 14-DOF model.
 ///
 /// The dissertation's 14-DOF model (eq. 3.71–3.78) prints no parameters; the springs come
-/// from MODELS.md §4.2 (Table 3.12) where they fit a Golf IV class car, the rest are
+/// from docs/models.md §4.2 (Table 3.12) where they fit a Golf IV class car, the rest are
 /// documented choices (docs/vehicle-model.md). Rates are wheel rates (force at the wheel
 /// per wheel travel), per wheel.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -158,9 +158,9 @@ pub struct TwoTrackParams {
     pub unsprung_mass_front_kg: f64,
     /// Unsprung mass of one rear wheel, kg.
     pub unsprung_mass_rear_kg: f64,
-    /// Suspension spring wheel rate of one front wheel, N/m (MODELS.md §4.2 k_A = 17 000).
+    /// Suspension spring wheel rate of one front wheel, N/m (docs/models.md §4.2 k_A = 17 000).
     pub spring_rate_front_n_m: f64,
-    /// Suspension spring wheel rate of one rear wheel, N/m (MODELS.md §4.2 k_A = 17 000).
+    /// Suspension spring wheel rate of one rear wheel, N/m (docs/models.md §4.2 k_A = 17 000).
     pub spring_rate_rear_n_m: f64,
     /// Damper wheel rate of one front wheel, N·s/m. Table 3.12's c_A = 5401 N·s/m would damp
     /// the body at ζ ≈ 1.1 (no production car); 1500 gives ζ ≈ 0.3, a usual comfort tune.
@@ -174,7 +174,7 @@ pub struct TwoTrackParams {
     /// Rear anti-roll bar, N/m (19.0 + 6.7 kN·m/rad at the rear: the front carries ~63 % of
     /// the roll stiffness, as front-drive compacts do, which adds understeer at large a_y).
     pub anti_roll_bar_rear_n_m: f64,
-    /// Vertical stiffness of one tyre, N/m (MODELS.md §4.1 k_R = 190 000, a 195/65 R15 at
+    /// Vertical stiffness of one tyre, N/m (docs/models.md §4.1 k_R = 190 000, a 195/65 R15 at
     /// its rated pressure; Table 3.12's 85 000 is half of what such a tyre has).
     pub tyre_vertical_stiffness_n_m: f64,
     /// Load sensitivity of the tyre's friction: the peak factor is

@@ -1,4 +1,4 @@
-//! The mechanisms whose strokes are explicit functions of the pose (MODELS.md §2,
+//! The mechanisms whose strokes are explicit functions of the pose (docs/models.md §2,
 //! eq. 3.12–3.13): the passive-central-chain platforms psu3, spu3, spu4 and the stewart6
 //! hexapod.
 //!

@@ -1,7 +1,7 @@
 //! # EFDS inverse and forward kinematics
 //!
 //! The pure core of the `ik` stage: the wanted platform pose (from the MCA) in, the
-//! actuator strokes of the configured mechanism out (MODELS.md §2), for every mechanism of
+//! actuator strokes of the configured mechanism out (docs/models.md §2), for every mechanism of
 //! `[platform]`: `rps3` (the rig), `psu3`, `spu3`, `spu4` and `stewart6`.
 //!
 //! **rps3.** Each revolute base joint keeps its leg in the plane through A_i normal to its

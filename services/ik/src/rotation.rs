@@ -1,4 +1,4 @@
-//! The platform's attitude `R = Rz(ψ)·Ry(θ)·Rx(φ)` (MODELS.md §0, eq. 3.12) and its
+//! The platform's attitude `R = Rz(ψ)·Ry(θ)·Rx(φ)` (docs/models.md §0, eq. 3.12) and its
 //! partial derivatives by the three Euler angles.
 
 use nalgebra::Matrix3;
@@ -76,7 +76,7 @@ impl Attitude {
 mod tests {
     use super::*;
 
-    /// MODELS.md §0, entry by entry.
+    /// docs/models.md §0, entry by entry.
     fn rotation_from_table(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
         let (sf, cf) = (roll.sin(), roll.cos());
         let (st, ct) = (pitch.sin(), pitch.cos());

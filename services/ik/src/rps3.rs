@@ -1,5 +1,5 @@
 //! 3-RPS kinematics: the revolute-joint constraints, Newton's method for the parasitic
-//! motion, and the Jacobians (MODELS.md §2).
+//! motion, and the Jacobians (docs/models.md §2).
 //!
 //! Coordinates: the actuated coordinates `a = (z, φ, θ)` (absolute height of the platform
 //! frame's origin above the base frame's, m; roll, pitch, rad) and the parasitic ones

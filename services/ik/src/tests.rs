@@ -1,6 +1,6 @@
 //! Tests against numbers derived independently of the solver: hand-solved constraints of
 //! the default rig, the Lee & Shah (1988) closed form of the symmetric 3-RPS, finite
-//! differences, and the constraint equations evaluated from the MODELS.md §0 rotation.
+//! differences, and the constraint equations evaluated from the docs/models.md §0 rotation.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use super::*;
@@ -10,7 +10,7 @@ use shared_types::PlatformPose;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
-/// R = Rz(ψ)·Ry(θ)·Rx(φ), typed from the MODELS.md §0 table.
+/// R = Rz(ψ)·Ry(θ)·Rx(φ), typed from the docs/models.md §0 table.
 fn rotation_table(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
     let (sf, cf) = roll.sin_cos();
     let (st, ct) = pitch.sin_cos();

@@ -223,7 +223,7 @@ fn general_rps3_matches_the_symmetric_closed_form_on_random_poses() {
         );
         assert!((s.pose.surge_m - 0.5 * r_p * (r11 - r22)).abs() < 1e-9);
         assert!((s.pose.sway_m + r_p * r12).abs() < 1e-9);
-        // The revolute constraints (B_i − A_i)·u_i = 0 to 1e-12, from the MODELS.md §0 table.
+        // The revolute constraints (B_i − A_i)·u_i = 0 to 1e-12, from the docs/models.md §0 table.
         let r = [
             [r11, r12, sf * sp + cf * st * cp],
             [ct * sp, r22, -sf * cp + cf * st * sp],

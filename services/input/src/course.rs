@@ -1,4 +1,4 @@
-//! The ISO 3888-1 double lane change course (MODELS.md §4.4) and the reference paths the
+//! The ISO 3888-1 double lane change course (docs/models.md §4.4) and the reference paths the
 //! scripted driver follows.
 //!
 //! Layout along the course distance s (m), lane centres y (m, ISO 8855: positive left):
@@ -12,7 +12,7 @@
 //! | 5       | 95 … 110    | 1.3·W + 0.25    | 0           |
 //! | 6       | 110 … 125   | 1.3·W + 0.25    | 0           |
 //!
-//! The lateral offset of 3.5 m is read, as MODELS.md §4.4 states it, as the distance between
+//! The lateral offset of 3.5 m is read, as docs/models.md §4.4 states it, as the distance between
 //! the lane centres; the change goes to the left first. Cones stand at the start and end of
 //! each lane section.
 //!

@@ -1,10 +1,10 @@
 //! # EFDS driver input: the pure core
 //!
-//! Every input period (20 ms, MODELS.md §1) the input process asks [`InputCore::step`] for a
+//! Every input period (20 ms, docs/models.md §1) the input process asks [`InputCore::step`] for a
 //! [`DriverInput`], passing the scenario time and the latest [`VehicleMotion`] so that a
 //! scripted driver can close the loop. The source is either
 //!
-//! - a scripted manoeuvre ([`ScriptedDriver`]): `double-lane-change` (ISO 3888-1, MODELS.md
+//! - a scripted manoeuvre ([`ScriptedDriver`]): `double-lane-change` (ISO 3888-1, docs/models.md
 //!   §4.4, repeated along x), `braking` (to 100 km/h, hold, brake to a stop, stand, repeat),
 //!   `steady-state-circle` (ISO 4138, R = 40 m, slowly rising speed), `step-steer`
 //!   (ISO 7401) or `city` (a square loop with turns and stop lines, [`track`]),

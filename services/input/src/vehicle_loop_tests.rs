@@ -59,7 +59,7 @@ fn run(
 }
 
 /// The lateral specific force in the level (road) frame, m/s²: the body-frame specific
-/// force rotated back by the roll angle (MODELS.md §0: roll positive right side down, so
+/// force rotated back by the roll angle (docs/models.md §0: roll positive right side down, so
 /// the body's y axis points up-left in a left turn).
 fn level_lateral_m_s2(motion: &VehicleMotion) -> f64 {
     let [_, f_y, f_z] = motion.specific_force_head_m_s2;

@@ -735,7 +735,7 @@ mod tests {
 
     #[test]
     fn worked_vector_at_100_hz() {
-        // MODELS.md §6 (check): s²/(s + 2.5)² at T = 10 ms.
+        // docs/models.md §6 (check): s²/(s + 2.5)² at T = 10 ms.
         let filter =
             SecondOrder::new(Pass::HighPass, 2.5, 1.0, Tustin::new(0.01).unwrap()).unwrap();
         let expected_b = [0.9754610578, -1.950922116, 0.9754610578];
@@ -843,7 +843,7 @@ mod tests {
             tustin(),
         )
         .unwrap();
-        // MODELS.md §6 closed form: low-pass b = ω²·[1, 2, 1]/a0.
+        // docs/models.md §6 closed form: low-pass b = ω²·[1, 2, 1]/a0.
         let k = 2.0 / T_S;
         let a0 = k * k + 2.0 * zeta * omega * k + omega * omega;
         let b0 = omega * omega / a0;

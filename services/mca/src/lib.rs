@@ -2,7 +2,7 @@
 //!
 //! The pure core of the `mca` stage: [`Mca`] turns the vehicle's motion at the driver's
 //! head ([`VehicleMotion`]) into the wanted pose of the 3-DOF platform (roll, pitch,
-//! heave) every tick, by the classical washout of MODELS.md §6 with the parameters of
+//! heave) every tick, by the classical washout of docs/models.md §6 with the parameters of
 //! `[mca]` ([`McaParams`]). The filters are the continuous ones of the config, discretised
 //! by the bilinear transform at the tick period ([`filters`]).
 //!
@@ -17,7 +17,7 @@
 //!
 //! and heave = cap_heave( ∬ washout( HP2( heave_scale·(f_z − g) ) ) ).
 //!
-//! Signs (MODELS.md §0): a platform standing still, tilted by (φ, θ), makes the driver
+//! Signs (docs/models.md §0): a platform standing still, tilted by (φ, θ), makes the driver
 //! feel `f = g·(−sin θ, sin φ·cos θ, cos φ·cos θ)`. Braking (f_x < 0) must be felt as
 //! f_x < 0, so pitch = asin(−f_x/g) > 0 (nose down); a left turn (f_y > 0) must be felt as
 //! f_y > 0, so roll = asin(f_y/g) > 0 (right side down). Body rates p, q map to roll and

@@ -1,5 +1,5 @@
 //! Tests of the MCA core against closed forms and the specific-force relation of
-//! MODELS.md §0.
+//! docs/models.md §0.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -38,7 +38,7 @@ fn run(mca: &mut Mca, input: &VehicleMotion, seconds: f64) -> Vec<PlatformPose> 
 }
 
 /// Specific force felt on a platform standing still, tilted by (roll φ, pitch θ):
-/// f = Rᵀ·(0, 0, g) with R = Rz·Ry·Rx (MODELS.md §0).
+/// f = Rᵀ·(0, 0, g) with R = Rz·Ry·Rx (docs/models.md §0).
 fn felt_on_platform(roll_rad: f64, pitch_rad: f64) -> [f64; 3] {
     [
         -G * pitch_rad.sin(),

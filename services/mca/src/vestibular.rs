@@ -1,4 +1,4 @@
-//! Vestibular models (MODELS.md §5): what a driver perceives of an angular velocity
+//! Vestibular models (docs/models.md §5): what a driver perceives of an angular velocity
 //! (semicircular canals) and of a specific force (otoliths), in the vehicle and on the
 //! platform. Each transfer function is discretised by the bilinear (Tustin) transform at
 //! the step, like the washout filters.
@@ -15,7 +15,7 @@
 //!   with the Meiry canals. (The same transfer function as Meiry's otolith.)
 //!
 //! The platform's own specific force and angular velocity follow from its pose
-//! (roll φ, pitch θ, heave h, no yaw, R = Ry(θ)·Rx(φ), MODELS.md §0), the driver's head
+//! (roll φ, pitch θ, heave h, no yaw, R = Ry(θ)·Rx(φ), docs/models.md §0), the driver's head
 //! taken at the platform's centre of rotation:
 //!
 //! ```text
@@ -372,7 +372,7 @@ mod tests {
     }
 
     fn rotation(roll: f64, pitch: f64) -> [[f64; 3]; 3] {
-        // R = Ry(θ)·Rx(φ), MODELS.md §0 with ψ = 0.
+        // R = Ry(θ)·Rx(φ), docs/models.md §0 with ψ = 0.
         let (sf, cf) = roll.sin_cos();
         let (st, ct) = pitch.sin_cos();
         [

@@ -1,9 +1,9 @@
-//! The seven-DOF comfort model (eq. 3.57–3.60, 3.68, Table 3.12, MODELS.md §4.2): body
+//! The seven-DOF comfort model (eq. 3.57–3.60, 3.68, Table 3.12, docs/models.md §4.2): body
 //! heave z_v, roll φ_v and pitch θ_v, and four wheel verticals z_R1..4 on spring-damper
 //! suspensions and linear tyres.
 //!
 //! Wheel numbering as the 14-DOF model: 1 front left, 2 rear left, 3 front right, 4 rear
-//! right. Conventions of MODELS.md §0: z up, roll positive right side down, pitch positive
+//! right. Conventions of docs/models.md §0: z up, roll positive right side down, pitch positive
 //! nose down. A corner's attachment height follows the third row of `R = Rz·Ry·Rx`:
 //!
 //! ```text
@@ -20,7 +20,7 @@
 //! - The body's centre of gravity lies in the plane of the suspension attachments
 //!   (r_z0 = 0), at z_A0 = 0.54 m above the road at rest; the moments use the exact lever
 //!   arms ∂z_Ai/∂φ, ∂z_Ai/∂θ (generalised forces), which reduce to the printed ones.
-//! - Absolute heights with gravity: the unloaded spring lengths of MODELS.md §4.3,
+//! - Absolute heights with gravity: the unloaded spring lengths of docs/models.md §4.3,
 //!   `l0_A,i = m_Ai·g/k_A + (z_A0 − z_R0)`, `l0_R,i = (m_R + m_Ai)·g/k_R + (z_R0 − z_q0)`,
 //!   with m_Ai the body mass the corner carries (front `m_v·l_h/(2L)`, rear `m_v·l_v/(2L)`;
 //!   the print's `(m_R + m_v)` in l0_R is read as the corner's share), so that the car rests

@@ -1,4 +1,4 @@
-//! The seated human of ISO 5982 (eq. 3.53–3.56, Table 3.11, MODELS.md §4.5): four masses
+//! The seated human of ISO 5982 (eq. 3.53–3.56, Table 3.11, docs/models.md §4.5): four masses
 //! in a chain on the seat base, driven by its vertical displacement u_v.
 //!
 //! ```text

@@ -1,7 +1,7 @@
 //! # Road and ride comfort
 //!
 //! The road under the vehicle and the models that say what its unevenness does to the
-//! body, the seat and the driver's head (MODELS.md §3, §4.1, §4.2, §4.5).
+//! body, the seat and the driver's head (docs/models.md §3, §4.1, §4.2, §4.5).
 //!
 //! [`surface::RoadSurface`] is the one interface between a road and a vehicle model: the
 //! height of the left or right track at a travelled distance. The vehicle samples it at
@@ -39,7 +39,7 @@ use road::{
 };
 use surface::RoadSurface;
 
-/// Gravity, m/s² (MODELS.md §0).
+/// Gravity, m/s² (docs/models.md §0).
 pub const GRAVITY_M_S2: f64 = 9.81;
 
 /// The ISO 8608 class of a config class name (`None` for "none").

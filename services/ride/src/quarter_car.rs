@@ -1,4 +1,4 @@
-//! The quarter car (eq. 3.27–3.28, Table 3.8, MODELS.md §4.1):
+//! The quarter car (eq. 3.27–3.28, Table 3.8, docs/models.md §4.1):
 //!
 //! ```text
 //! m_A·z̈_A = −c_A(ż_A − ż_R) − k_A(z_A − z_R)
@@ -44,7 +44,7 @@ impl Default for QuarterCarParams {
 
 impl QuarterCarParams {
     /// The undamped natural frequencies (body, wheel) in Hz: the roots of
-    /// `m_A·m_R·ω⁴ − (k_A·m_R + (k_A + k_R)·m_A)·ω² + k_A·k_R = 0` (MODELS.md §4.1).
+    /// `m_A·m_R·ω⁴ − (k_A·m_R + (k_A + k_R)·m_A)·ω² + k_A·k_R = 0` (docs/models.md §4.1).
     pub fn undamped_natural_frequencies_hz(&self) -> [f64; 2] {
         let (ma, mr, ka, kr) = (
             self.body_mass_kg,
@@ -210,7 +210,7 @@ mod tests {
     fn closed_form_natural_frequencies_are_those_of_models_md() {
         let [body, wheel] = QuarterCarParams::default().undamped_natural_frequencies_hz();
         println!("closed form: body {body:.4} Hz, wheel {wheel:.4} Hz");
-        // MODELS.md prints three digits: agreement to one unit of the last one.
+        // docs/models.md prints three digits: agreement to one unit of the last one.
         assert!((body - 1.140).abs() < 0.001, "{body}");
         assert!((wheel - 9.41).abs() < 0.005, "{wheel}");
     }

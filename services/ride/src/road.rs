@@ -1,14 +1,14 @@
-//! Road profiles (MODELS.md §3): the ISO 8608 random road of a class A–H, the sinusoidal
+//! Road profiles (docs/models.md §3): the ISO 8608 random road of a class A–H, the sinusoidal
 //! obstacle of eq. 3.20 laid out in space, a recorded profile played back from CSV, and
 //! [`Road`], their sum, which is what a vehicle model samples.
 //!
 //! ## The random profile and why it is built this way
 //!
-//! The dissertation's shaping filter (eq. 3.26) is misprinted; MODELS.md §3 asks for a
+//! The dissertation's shaping filter (eq. 3.26) is misprinted; docs/models.md §3 asks for a
 //! profile whose PSD really is the class's. [`IsoRoad`] is synthesised once, at
 //! construction, by one inverse FFT per track: every spatial-frequency bin
 //! `n_k = k/(N·Δx)`, k = 1 … N/2 − 1, gets the exact amplitude `sqrt(2·G(n_k)·Δn)` and a
-//! random phase (ChaCha8 from the seed), with the target PSD of MODELS.md
+//! random phase (ChaCha8 from the seed), with the target PSD of docs/models.md
 //!
 //! ```text
 //! G(n) = Gd(n0)·n0² / (n² + n00²),   n0 = 0.1 cycles/m, n00 = 0.011 cycles/m,
@@ -35,7 +35,7 @@
 //! - Left and right tracks: both have the exact PSD. With `track_correlation` ρ the phase of
 //!   each right-track bin is the left one's plus a random δ_k uniform on [−Δ, Δ] with
 //!   sin(Δ)/Δ = ρ, so that the expected correlation coefficient is ρ at every wavelength
-//!   (ρ = 0: independent tracks, as MODELS.md; ρ = 1: identical).
+//!   (ρ = 0: independent tracks, as docs/models.md; ρ = 1: identical).
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -48,7 +48,7 @@ use crate::surface::{RoadSurface, RoadTrack};
 
 /// ISO 8608 reference spatial frequency n0, cycles/m.
 pub const REFERENCE_SPATIAL_FREQUENCY_CYC_M: f64 = 0.1;
-/// Low cut-off n00 of the target PSD (MODELS.md §3), cycles/m.
+/// Low cut-off n00 of the target PSD (docs/models.md §3), cycles/m.
 pub const LOW_CUT_OFF_CYC_M: f64 = 0.011;
 
 /// An ISO 8608 road class.
@@ -151,7 +151,7 @@ pub fn target_psd_m3(gd_n0_m3: f64, n_cyc_m: f64) -> f64 {
     gd_n0_m3 * n0 * n0 / (n_cyc_m * n_cyc_m + LOW_CUT_OFF_CYC_M * LOW_CUT_OFF_CYC_M)
 }
 
-/// Variance of the target PSD over all frequencies, `π·Gd(n0)·n0²/(2·n00)`, m² (MODELS.md §3).
+/// Variance of the target PSD over all frequencies, `π·Gd(n0)·n0²/(2·n00)`, m² (docs/models.md §3).
 pub fn closed_form_variance_m2(gd_n0_m3: f64) -> f64 {
     let n0 = REFERENCE_SPATIAL_FREQUENCY_CYC_M;
     PI * gd_n0_m3 * n0 * n0 / (2.0 * LOW_CUT_OFF_CYC_M)

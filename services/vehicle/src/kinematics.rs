@@ -1,7 +1,7 @@
 //! Body rates and the specific force at the driver's head.
 //!
 //! The body frame is the yaw frame of the single track (x along the heading in the road
-//! plane, z up) rolled by φ and pitched by θ: `R = Rz(ψ)·Ry(θ)·Rx(φ)` (MODELS.md §0).
+//! plane, z up) rolled by φ and pitched by θ: `R = Rz(ψ)·Ry(θ)·Rx(φ)` (docs/models.md §0).
 
 /// Euler angles, their rates and accelerations of the body.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -25,7 +25,7 @@ pub(crate) struct BodyAngles {
 }
 
 /// Angular velocity (p, q, r) and angular acceleration of the body in body axes, from the
-/// Cardan rates: `ω = T_ω·(ψ̇, θ̇, φ̇)` (MODELS.md §4.4) and its time derivative.
+/// Cardan rates: `ω = T_ω·(ψ̇, θ̇, φ̇)` (docs/models.md §4.4) and its time derivative.
 pub(crate) fn body_rates(angles: &BodyAngles) -> ([f64; 3], [f64; 3]) {
     let (sin_roll, cos_roll) = angles.roll_rad.sin_cos();
     let (sin_pitch, cos_pitch) = angles.pitch_rad.sin_cos();
@@ -103,7 +103,7 @@ pub(crate) fn specific_force_at_head(
 mod tests {
     use super::*;
 
-    /// R = Rz(ψ)·Ry(θ)·Rx(φ) written out as MODELS.md §0 prints it.
+    /// R = Rz(ψ)·Ry(θ)·Rx(φ) written out as docs/models.md §0 prints it.
     fn rotation(roll: f64, pitch: f64, yaw: f64) -> [[f64; 3]; 3] {
         let (sf, cf) = roll.sin_cos();
         let (st, ct) = pitch.sin_cos();

@@ -4,7 +4,7 @@
 //! head, once per tick (1 ms). [`VehicleModel`] runs one of two cores, chosen by
 //! `[vehicle] model`:
 //!
-//! - `"two-track"` (default): the 14-DOF two-track model of MODELS.md §4.4, module
+//! - `"two-track"` (default): the 14-DOF two-track model of docs/models.md §4.4, module
 //!   [`two_track`] (body 6 DOF, 4 wheel spins, 4 wheel verticals on the road of
 //!   [`VehicleModel::set_road`]); its documentation and docs/vehicle-model.md describe it.
 //! - `"single-track"`: the nonlinear single-track model with load-transfer roll and pitch,
@@ -187,7 +187,7 @@ impl VehicleModel {
     }
 }
 
-/// Gravity, m/s² (MODELS.md §0).
+/// Gravity, m/s² (docs/models.md §0).
 pub const GRAVITY_M_S2: f64 = 9.81;
 
 /// Below this forward speed the vehicle counts as standing still, m/s

@@ -1,4 +1,4 @@
-//! Tests against independent numbers: MODELS.md §4.4's single-track oracle, static
+//! Tests against independent numbers: docs/models.md §4.4's single-track oracle, static
 //! balances of the roll and pitch models, the drag/power balance and stopping kinematics.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -59,7 +59,7 @@ impl SpeedHold {
     }
 }
 
-/// MODELS.md §4.4 test car: m 1564 kg, I_z 2230 kg·m², l_f 1.268 m, l_r 1.620 m and
+/// docs/models.md §4.4 test car: m 1564 kg, I_z 2230 kg·m², l_f 1.268 m, l_r 1.620 m and
 /// B chosen per axle so that μ·D·B·C·Fz = 140 kN/rad at the static load. CG height 0
 /// removes the load transfer; no drag or rolling resistance, so that the drive force
 /// (and with it the combined-slip reduction of the front side force) stays negligible.
@@ -109,7 +109,7 @@ fn single_track_oracle_of_models_4_4() {
     );
     let yaw_gain = s.yaw_rate_rad_s / steer_rad;
     let lateral_gain = s.acceleration_y_m_s2 / steer_rad;
-    // MODELS.md §4.4: r/δ = 6.2415 1/s, a_y/δ = 138.70 m/s²/rad, K = 1.3616e-3 rad/(m/s²).
+    // docs/models.md §4.4: r/δ = 6.2415 1/s, a_y/δ = 138.70 m/s²/rad, K = 1.3616e-3 rad/(m/s²).
     assert!(relative_error(yaw_gain, 6.2415) < 0.01, "r/δ = {yaw_gain}");
     assert!(
         relative_error(lateral_gain, 138.70) < 0.01,

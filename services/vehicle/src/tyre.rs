@@ -1,6 +1,6 @@
 //! The tyre: a simplified Magic Formula with combined slip on the normalised slip vector.
 //!
-//! Pure slip: `F = μ·Fz·D·sin(C·atan(B·s − E·(B·s − atan(B·s))))` (MODELS.md §4.4), on slip
+//! Pure slip: `F = μ·Fz·D·sin(C·atan(B·s − E·(B·s − atan(B·s))))` (docs/models.md §4.4), on slip
 //! angle α (rad) laterally and slip ratio κ longitudinally. Combined slip: the B-scaled
 //! slips form a vector `(B_x·κ, B_y·α)`; the Magic Formula is applied to its length and the
 //! force points along it. Pure slip is reproduced exactly, the resultant never exceeds

@@ -1,4 +1,4 @@
-//! The vehicle step allocates nothing (DESIGN.md rule 7): a counting global allocator
+//! The vehicle step allocates nothing (docs/architecture.md rule 7): a counting global allocator
 //! counts every allocation while the default (two-track) model drives on a rough road.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]

@@ -1,6 +1,6 @@
 //! `kinematics`: inverse and forward kinematics, the workspace and the double-lane-change
 //! strokes of any EFDS mechanism, from a TOML file with a `[platform]` table (the main
-//! config included). Poses are relative to neutral; Euler angles as in MODELS.md §0.
+//! config included). Poses are relative to neutral; Euler angles as in docs/models.md §0.
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,4 +1,4 @@
-//! Design of the motion-cueing parameters by simulation (MODELS.md §6: the printed
+//! Design of the motion-cueing parameters by simulation (docs/models.md §6: the printed
 //! inequalities of eq. 3.79–3.81 are garbled, so every candidate is verified by running
 //! the real [`Mca`] core on a worst-case step and measuring).
 //!

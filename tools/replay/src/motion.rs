@@ -3,7 +3,7 @@
 //! skipped), any sample rate, resampled to the tick by linear interpolation.
 //!
 //! `f_z_m_s2` is the specific force including gravity (+9.81 m/s² standing still,
-//! MODELS.md §0); rates are body rates p, q, r.
+//! docs/models.md §0); rates are body rates p, q, r.
 
 use shared_types::VehicleMotion;
 

@@ -80,7 +80,7 @@ fn a_bump_under_the_front_wheels_raises_the_nose_first() {
         first_motion.0, first_motion.3
     );
     assert!(first_motion.0 > 0.5 && first_motion.0 < rear_arrival_s);
-    // Nose up is negative pitch (MODELS.md §0).
+    // Nose up is negative pitch (docs/models.md §0).
     assert!(first_motion.3 < 0.0, "{first_motion:?}");
     let before_rear: Vec<_> = trace.iter().filter(|r| r.0 <= rear_arrival_s).collect();
     let most_nose_up = before_rear.iter().map(|r| r.3).fold(0.0, f64::min);

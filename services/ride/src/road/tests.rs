@@ -44,7 +44,7 @@ fn spatial_estimate(samples: &[f64], speed_m_s: f64, dt_s: f64) -> (f64, f64) {
 
 #[test]
 fn class_values_are_those_of_iso_8608() {
-    // MODELS.md §3, in 1e-6 m³.
+    // docs/models.md §3, in 1e-6 m³.
     let expected = [
         16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0, 65536.0, 262144.0,
     ];
@@ -87,7 +87,7 @@ fn welch_estimate_of_classes_a_c_e_at_two_speeds_has_the_class_level_and_slope()
 
 #[test]
 fn variance_matches_the_closed_form() {
-    // MODELS.md §3: class C, σ² = π·Gd(n0)·n0²/(2·n00) = 3.66e-4 m² (σ ≈ 19 mm).
+    // docs/models.md §3: class C, σ² = π·Gd(n0)·n0²/(2·n00) = 3.66e-4 m² (σ ≈ 19 mm).
     let road = IsoRoad::new(RoadClass::C, 5, 0.0, 0.0, IsoProfileSpec::default()).unwrap();
     assert!((closed_form_variance_m2(RoadClass::C.gd_n0_m3()) / 3.66e-4 - 1.0).abs() < 0.002);
     for track in [RoadTrack::Left, RoadTrack::Right] {

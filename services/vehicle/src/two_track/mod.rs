@@ -1,14 +1,14 @@
-//! # The 14-DOF two-track vehicle model (MODELS.md §4.4, eq. 3.71–3.78)
+//! # The 14-DOF two-track vehicle model (docs/models.md §4.4, eq. 3.71–3.78)
 //!
 //! ## Degrees of freedom
 //! The sprung body has 6: position of its CG (x, y in the world, heave z from the static
-//! equilibrium), Cardan angles ψ, θ, φ (`R = Rz(ψ)·Ry(θ)·Rx(φ)`, MODELS.md §0). Each wheel
+//! equilibrium), Cardan angles ψ, θ, φ (`R = Rz(ψ)·Ry(θ)·Rx(φ)`, docs/models.md §0). Each wheel
 //! has 2: its spin ρ̇ and its vertical travel z_R (world, from the static equilibrium).
-//! Wheels are numbered as MODELS.md §4.2: 1 front left, 2 rear left, 3 front right,
+//! Wheels are numbered as docs/models.md §4.2: 1 front left, 2 rear left, 3 front right,
 //! 4 rear right (index 0–3 here). The body's velocities are kept as the CG's horizontal
 //! velocity (u, v) in the yaw frame (road plane, x along the heading), its vertical
 //! velocity w and its angular velocity ω = (p, q, r) in body axes, with
-//! `ω = T_ω·(ψ̇, θ̇, φ̇)` (MODELS.md §4.4) turned back into Cardan rates to integrate the angles.
+//! `ω = T_ω·(ψ̇, θ̇, φ̇)` (docs/models.md §4.4) turned back into Cardan rates to integrate the angles.
 //!
 //! ## Equations
 //! - Linear momentum (eq. 3.71): the whole car (mass m = sprung + 4 unsprung) moves in the
@@ -48,7 +48,7 @@
 //!
 //! ## Road-induced motion, kept apart
 //! A linear small-angle copy of the vertical dynamics (heave, roll, pitch, 4 wheel
-//! verticals: the 7-DOF ride model of MODELS.md §4.2 with this car's springs, dampers, bars
+//! verticals: the 7-DOF ride model of docs/models.md §4.2 with this car's springs, dampers, bars
 //! and tyres) is driven by the road heights alone (module `road_response`). By
 //! superposition (the suspension is linear) it is the road's share of the body motion. The
 //! output reports the full model minus that share as the manoeuvre motion (specific force,

@@ -1,5 +1,5 @@
 //! The road's share of the body motion: a linear small-angle 7-DOF ride model (heave,
-//! roll, pitch and 4 wheel verticals, MODELS.md §4.2 eq. 3.57–3.60 with this car's
+//! roll, pitch and 4 wheel verticals, docs/models.md §4.2 eq. 3.57–3.60 with this car's
 //! springs, dampers, anti-roll bars and tyres), driven by the road heights alone.
 //!
 //! It is the linearisation of the two-track model's vertical dynamics about the static

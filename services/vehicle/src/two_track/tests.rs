@@ -1,7 +1,7 @@
 //! Tests of the two-track model against independent numbers: the linear single-track
-//! formula of MODELS.md §4.4 with the model's own cornering stiffnesses, the circle's
+//! formula of docs/models.md §4.4 with the model's own cornering stiffnesses, the circle's
 //! kinematics, the friction limit of braking, the energy balance of free motion, the sign
-//! conventions of MODELS.md §0 and the rear-axle delay of the road.
+//! conventions of docs/models.md §0 and the rear-axle delay of the road.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -177,7 +177,7 @@ fn steady_state_circle_of_40_m_has_a_y_equal_to_v_squared_over_r() {
     println!("a_y {a_y:.4} m/s² vs v²/R {expected:.4}, radius error ≤ {worst_radius_error:.3} m");
     assert!(worst_radius_error < 0.3, "{worst_radius_error}");
     assert!((a_y / expected - 1.0).abs() < 0.01, "{a_y} {expected}");
-    // A left turn rolls the right side down (MODELS.md §0), in the output too.
+    // A left turn rolls the right side down (docs/models.md §0), in the output too.
     assert!(vehicle.state.roll_rad > 0.0 && motion.roll_rad > 0.0);
     assert!(motion.specific_force_head_m_s2[1] > 0.0);
 }
@@ -300,7 +300,7 @@ fn a_bump_under_the_front_wheels_raises_the_nose_first_and_the_rear_follows_afte
         road_vibration = road_vibration.max(motion.road_vertical_acceleration_m_s2.abs());
     }
     let first_pitch = first_pitch.expect("the bump pitches the body");
-    // Pitch is positive nose down (MODELS.md §0): the nose rises first.
+    // Pitch is positive nose down (docs/models.md §0): the nose rises first.
     assert!(first_pitch < 0.0, "{first_pitch}");
     let speed = vehicle.state.forward_m_s;
     let delay_s = f64::from(rear_peak.1 - front_peak.1) * TICK_S;
