@@ -24,9 +24,12 @@ pub const PROCESSES: [&str; 8] = [
     "plc-sim",
 ];
 
-/// Watchdog limit kinds that are counted but are not faults: `path-attitude` is the
-/// watchdog shortening its own path's step to stay within the tilt limits.
-pub const NOT_FAULTS: [&str; 1] = ["path-attitude"];
+/// Watchdog limit kinds that are counted and reported but are not faults by themselves:
+/// `path-attitude` is the watchdog shortening its own path's step to stay within the tilt
+/// limits; `stale` is a command that arrived after the freshness limit (the machine
+/// stalled), refused while the watchdog holds its own path. Either becomes a failure only
+/// when it latches a fault (a stale input that persists past `park_after_stale_ms`).
+pub const NOT_FAULTS: [&str; 2] = ["path-attitude", "stale"];
 
 /// One window (or the whole run).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -545,6 +548,20 @@ mod tests {
         let shaped = SupervisorSummary::from_report(&shaped, Some(0));
         assert_eq!(shaped.watchdog_faults_by_kind["path-attitude"], 7);
         assert!(shaped.problems().is_empty(), "{:?}", shaped.problems());
+        // A command refused as stale in a machine stall is counted, not a fault ...
+        let mut late = report.clone();
+        late["watchdog"]["faults"]["stale"] = json!(1);
+        let late_summary = SupervisorSummary::from_report(&late, Some(0));
+        assert!(
+            late_summary.problems().is_empty(),
+            "{:?}",
+            late_summary.problems()
+        );
+        // ... unless the stale input persisted and latched a fault.
+        late["watchdog"]["fault_limit"] = json!("stale");
+        late["watchdog"]["final_state"] = json!("fault");
+        let latched = SupervisorSummary::from_report(&late, Some(1));
+        assert!(!latched.problems().is_empty());
         let mut bad = report.clone();
         bad["plc"]["violations"] = json!(2);
         bad["plc"]["violations_by_kind"]["speed"] = json!(2);
