@@ -194,11 +194,11 @@ impl Child {
     }
 
     /// The JSON report it wrote, if any.
-    pub fn read_report(&self) -> Option<serde_json::Value> {
+    pub fn read_report(&self) -> Option<String> {
         let path = self.report_path.as_ref()?;
         let text = std::fs::read_to_string(path).ok()?;
         let _ = std::fs::remove_file(path);
-        serde_json::from_str(&text).ok()
+        Some(text)
     }
 }
 

@@ -4,7 +4,6 @@
 //! orders the platform parked and waits for it before it stops everything and reports.
 
 mod children;
-mod report;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -16,8 +15,8 @@ use efds_config::Config;
 use efds_runtime::clock::monotonic_ns;
 use efds_runtime::ports::Node;
 use efds_runtime::ports::{
-    cleanup_dead_nodes, create_node, quiet_iceoryx2_logging, Ipc, SamplePublisher, SampleService,
-    SampleSubscriber,
+    cleanup_dead_nodes, create_node, quiet_iceoryx2_logging, Ipc, PassiveSubscriber,
+    SamplePublisher, SampleService,
 };
 use efds_runtime::signals::ShutdownFlag;
 use shared_types::{
@@ -27,8 +26,8 @@ use shared_types::{
 };
 
 use children::{Child, ChildSpec};
-use efds_config::pipeline::ModelExitPolicy;
-use report::{ProcessReport, RestartReport, RunReport};
+use efds_supervisor::policy::{self, ExitDecision, RestartPolicy, StopReason, STAGES};
+use efds_supervisor::report::{PlcSimReport, ProcessReport, RestartReport, RunReport};
 
 /// Start the EFDS motion pipeline and run it.
 #[derive(Debug, Parser)]
@@ -54,24 +53,6 @@ struct Args {
     quiet: bool,
 }
 
-/// The stop reasons of an ordered stop.
-const STOP_DURATION: &str = "duration elapsed";
-const STOP_SIGNAL: &str = "SIGINT/SIGTERM";
-
-/// The model processes that `[supervisor] on_model_exit = "park-and-restart"` restarts.
-const MODEL_STAGES: [StageId; 4] = [StageId::Input, StageId::Vehicle, StageId::Mca, StageId::Ik];
-
-/// The stage processes, downstream first so that every subscriber exists before its
-/// publisher starts.
-const STAGES: [StageId; 6] = [
-    StageId::PlcUdp,
-    StageId::Watchdog,
-    StageId::Ik,
-    StageId::Mca,
-    StageId::Vehicle,
-    StageId::Input,
-];
-
 fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
@@ -83,13 +64,14 @@ fn main() -> ExitCode {
 }
 
 /// The ports the supervisor holds: it creates every service so that they live as long as
-/// the run, and it listens to the status of the pipeline.
+/// the run, and it reads the status of the pipeline on its own 20 ms clock with passive
+/// subscribers (no listener: the 1 ms stages never wake it).
 struct Ports {
     _services: Vec<Box<dyn std::any::Any>>,
     operator: SamplePublisher<OperatorCommand>,
-    heartbeats: SampleSubscriber<StageHeartbeat>,
-    watchdog: SampleSubscriber<WatchdogStatus>,
-    plc: SampleSubscriber<PlcStatus>,
+    heartbeats: PassiveSubscriber<StageHeartbeat>,
+    watchdog: PassiveSubscriber<WatchdogStatus>,
+    plc: PassiveSubscriber<PlcStatus>,
 }
 
 fn open_ports(node: &Node<Ipc>, prefix: &str) -> anyhow::Result<Ports> {
@@ -99,9 +81,9 @@ fn open_ports(node: &Node<Ipc>, prefix: &str) -> anyhow::Result<Ports> {
     let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?;
     Ok(Ports {
         operator: operator.publisher()?,
-        heartbeats: heartbeats.subscriber()?,
-        watchdog: watchdog.subscriber()?,
-        plc: plc.subscriber()?,
+        heartbeats: heartbeats.passive_subscriber()?,
+        watchdog: watchdog.passive_subscriber()?,
+        plc: plc.passive_subscriber()?,
         _services: vec![
             Box::new(SampleService::<DriverInput>::open_or_create(node, prefix)?),
             Box::new(SampleService::<VehicleMotion>::open_or_create(
@@ -139,15 +121,12 @@ impl Observed {
                 self.heartbeat_seen[slot] = Some(Instant::now());
             }
         }
-        ports.heartbeats.clear_notifications()?;
         if let Some(status) = ports.watchdog.receive_latest()? {
             self.watchdog = Some(status);
         }
-        ports.watchdog.clear_notifications()?;
         if let Some(status) = ports.plc.receive_latest()? {
             self.plc = Some(status);
         }
-        ports.plc.clear_notifications()?;
         Ok(())
     }
 
@@ -276,12 +255,12 @@ fn run() -> anyhow::Result<ExitCode> {
         std::thread::sleep(Duration::from_millis(20));
         observed.poll(&ports)?;
         if shutdown.requested() {
-            stop_reason = Some(STOP_SIGNAL.to_string());
+            stop_reason = Some(StopReason::Signal);
         } else if args
             .duration
             .is_some_and(|d| run_started.elapsed().as_secs_f64() >= d)
         {
-            stop_reason = Some(STOP_DURATION.to_string());
+            stop_reason = Some(StopReason::DurationElapsed);
         } else if let Some(index) = children.iter_mut().position(|c| c.check_exit().is_some()) {
             stop_reason = on_dead_child(
                 &config,
@@ -292,7 +271,11 @@ fn run() -> anyhow::Result<ExitCode> {
                 run_started,
                 &mut restarts,
             )?;
-        } else if let Some(stale) = stale_heartbeat(&config, &observed) {
+        } else if let Some(stale) = policy::stale_heartbeat(
+            Instant::now(),
+            Duration::from_secs_f64(config.supervisor.heartbeat_timeout_s),
+            |stage| stage_index(stage.code()).and_then(|i| observed.heartbeat_seen[i]),
+        ) {
             stop_reason = Some(stale);
         }
         if Instant::now() >= next_status {
@@ -311,24 +294,27 @@ fn run() -> anyhow::Result<ExitCode> {
             last_vehicle_loops = loops;
         }
     }
-    let stop_reason = stop_reason.unwrap_or_default();
+    let stop_reason = stop_reason.unwrap_or(StopReason::Signal);
     let run_s = run_started.elapsed().as_secs_f64();
     eprintln!("supervisor: stopping ({stop_reason}): parking the platform");
     let parked = park(&config, &mut ports, &mut observed, &mut children)?;
     // Stop upstream first so that nothing new reaches the watchdog while it still runs.
     stop_children(&mut children);
-    let plc_report = children
-        .iter()
-        .find(|c| c.name == "plc-sim")
-        .and_then(Child::read_report);
+    let plc_sim = config.plc.simulated.then(|| {
+        let text = children
+            .iter()
+            .find(|c| c.name == "plc-sim")
+            .and_then(Child::read_report);
+        PlcSimReport::from_text(text.as_deref())
+    });
     let report = build_report(
         run_s,
         started.elapsed().as_secs_f64(),
-        &stop_reason,
+        stop_reason,
         parked,
         &observed,
         &children,
-        plc_report,
+        plc_sim,
         placement,
         restarts,
     );
@@ -357,51 +343,32 @@ fn wait_until_ready(
     observed: &mut Observed,
     children: &mut [Child],
     shutdown: &ShutdownFlag,
-) -> anyhow::Result<Option<String>> {
+) -> anyhow::Result<Option<StopReason>> {
     let deadline = Instant::now() + Duration::from_secs_f64(config.supervisor.startup_timeout_s);
     loop {
         observed.poll(ports)?;
-        if let Some(dead) = children.iter_mut().find_map(Child::check_exit) {
-            return Ok(Some(dead));
+        if let Some(description) = children.iter_mut().find_map(Child::check_exit) {
+            return Ok(Some(StopReason::ProcessEnded { description }));
         }
         if shutdown.requested() {
-            return Ok(Some("SIGINT/SIGTERM during start-up".into()));
+            return Ok(Some(StopReason::SignalDuringStartup));
         }
-        let missing: Vec<&str> = STAGES
-            .iter()
-            .filter(|stage| {
-                observed
-                    .heartbeat(**stage)
-                    .is_none_or(|beat| beat.ready == 0)
-            })
-            .map(|stage| stage.as_str())
-            .collect();
+        let missing = policy::missing_ready(|stage| {
+            observed
+                .heartbeat(stage)
+                .is_some_and(|beat| beat.ready != 0)
+        });
         if missing.is_empty() {
             return Ok(None);
         }
         if Instant::now() >= deadline {
-            return Ok(Some(format!(
-                "start-up timeout: no ready heartbeat from {} within {} s",
-                missing.join(", "),
-                config.supervisor.startup_timeout_s
-            )));
+            return Ok(Some(StopReason::StartupTimeout {
+                missing,
+                timeout_s: config.supervisor.startup_timeout_s,
+            }));
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-}
-
-fn stale_heartbeat(config: &Config, observed: &Observed) -> Option<String> {
-    let timeout = Duration::from_secs_f64(config.supervisor.heartbeat_timeout_s);
-    STAGES.iter().find_map(|stage| {
-        let seen = stage_index(stage.code()).and_then(|i| observed.heartbeat_seen[i])?;
-        (seen.elapsed() > timeout).then(|| {
-            format!(
-                "process {} sent no heartbeat for {:.1} s (stalled?)",
-                stage.as_str(),
-                seen.elapsed().as_secs_f64()
-            )
-        })
-    })
 }
 
 fn status_line(elapsed: Duration, ticks_last_second: u64, observed: &Observed) -> String {
@@ -481,11 +448,11 @@ fn stop_children(children: &mut [Child]) {
 fn build_report(
     run_s: f64,
     total_s: f64,
-    stop_reason: &str,
+    stop_reason: StopReason,
     parked: bool,
     observed: &Observed,
     children: &[Child],
-    plc_report: Option<serde_json::Value>,
+    plc_sim: Option<PlcSimReport>,
     supervisor_placement: efds_runtime::PlacementOutcome,
     restarts: Vec<RestartReport>,
 ) -> RunReport {
@@ -496,19 +463,24 @@ fn build_report(
                 .iter()
                 .find(|s| s.as_str() == child.name)
                 .and_then(|s| observed.heartbeat(*s));
-            ProcessReport::new(child, beat)
+            ProcessReport::new(
+                &child.name,
+                child.pid,
+                child.exit_text(),
+                child.exited_ok(),
+                beat,
+            )
         })
         .collect();
     RunReport {
         run_s,
         total_s,
-        stop_reason: stop_reason.to_string(),
-        ordered_stop: stop_reason == STOP_DURATION || stop_reason == STOP_SIGNAL,
+        stop_reason,
         parked,
         vehicle: observed.heartbeat(StageId::Vehicle).copied(),
         watchdog: observed.watchdog,
         plc_link: observed.plc,
-        plc_report,
+        plc_sim,
         processes,
         supervisor_placement,
         restarts,
@@ -528,23 +500,17 @@ fn on_dead_child(
     index: usize,
     run_started: Instant,
     restarts: &mut Vec<RestartReport>,
-) -> anyhow::Result<Option<String>> {
+) -> anyhow::Result<Option<StopReason>> {
     let dead = children[index].check_exit().unwrap_or_default();
     let name = children[index].name.clone();
-    let stage = MODEL_STAGES.iter().find(|s| s.as_str() == name).copied();
     let restarts_so_far = restarts.iter().filter(|r| r.name == name).count();
-    let Some(stage) = stage else {
-        return Ok(Some(dead));
+    let policy = RestartPolicy::from_config(&config.supervisor);
+    if let ExitDecision::Stop(reason) = policy.decide(&name, restarts_so_far, &dead) {
+        return Ok(Some(reason));
+    }
+    let Some(stage) = policy::model_stage(&name) else {
+        return Ok(Some(StopReason::ProcessEnded { description: dead }));
     };
-    if config.supervisor.on_model_exit != ModelExitPolicy::ParkAndRestart {
-        return Ok(Some(dead));
-    }
-    if restarts_so_far >= config.supervisor.max_model_restarts as usize {
-        return Ok(Some(format!(
-            "{dead} (restarted {restarts_so_far} time(s) already, `supervisor.max_model_restarts` = {})",
-            config.supervisor.max_model_restarts
-        )));
-    }
     let t_s = run_started.elapsed().as_secs_f64();
     let watchdog_state = observed
         .watchdog_state()
@@ -569,9 +535,7 @@ fn on_dead_child(
     };
     if !parked {
         restarts.push(record);
-        return Ok(Some(format!(
-            "{dead}; not restarted: the platform did not park"
-        )));
+        return Ok(Some(StopReason::NotParkedForRestart { description: dead }));
     }
     // The dead child is reaped (check_exit); its node is now dead and can be cleaned.
     let cleaned = cleanup_dead_nodes()?;
@@ -586,7 +550,10 @@ fn on_dead_child(
         Ok(child) => child,
         Err(err) => {
             restarts.push(record);
-            return Ok(Some(format!("{dead}; restart failed: {err:#}")));
+            return Ok(Some(StopReason::RestartFailed {
+                description: dead,
+                error: format!("{err:#}"),
+            }));
         }
     };
     record.new_pid = Some(child.pid);
@@ -596,7 +563,9 @@ fn on_dead_child(
         if let Some(exit) = child.check_exit() {
             children[index] = child;
             restarts.push(record);
-            return Ok(Some(format!("restarted {exit}")));
+            return Ok(Some(StopReason::RestartedProcessEnded {
+                description: exit,
+            }));
         }
         if observed
             .heartbeat(stage)
@@ -607,10 +576,10 @@ fn on_dead_child(
         if Instant::now() >= deadline {
             children[index] = child;
             restarts.push(record);
-            return Ok(Some(format!(
-                "restarted {name} sent no ready heartbeat within {} s",
-                config.supervisor.startup_timeout_s
-            )));
+            return Ok(Some(StopReason::RestartNotReady {
+                name,
+                timeout_s: config.supervisor.startup_timeout_s,
+            }));
         }
         std::thread::sleep(Duration::from_millis(10));
     }

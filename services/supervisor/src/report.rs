@@ -9,7 +9,9 @@ use shared_types::{
     TransitionReason, WatchdogState, WatchdogStatus,
 };
 
-use crate::children::Child;
+use efds_plc_sim::SimReport;
+
+use crate::policy::StopReason;
 
 /// One process in the report.
 #[derive(Debug, Clone)]
@@ -22,13 +24,20 @@ pub struct ProcessReport {
 }
 
 impl ProcessReport {
-    /// From a child and its last heartbeat (stages only).
-    pub fn new(child: &Child, heartbeat: Option<&StageHeartbeat>) -> Self {
+    /// A process: its name, pid, how it ended ("ok", "exit code N", "signal N",
+    /// "running"), whether that was exit code 0, and its last heartbeat (stages only).
+    pub fn new(
+        name: &str,
+        pid: u32,
+        exit: String,
+        exited_ok: bool,
+        heartbeat: Option<&StageHeartbeat>,
+    ) -> Self {
         Self {
-            name: child.name.clone(),
-            pid: child.pid,
-            exit: child.exit_text(),
-            exited_ok: child.exited_ok(),
+            name: name.to_string(),
+            pid,
+            exit,
+            exited_ok,
             heartbeat: heartbeat.copied(),
         }
     }
@@ -97,6 +106,35 @@ impl RestartReport {
     }
 }
 
+/// plc-sim's report: its JSON as written (kept whole in the run's report) and the same
+/// text read as plc-sim's own [`SimReport`] (what the verdict uses). A report that does
+/// not read as a `SimReport` (none written, a renamed or missing field) makes the run not
+/// clean: a missing count is never taken for zero.
+#[derive(Debug, Clone)]
+pub struct PlcSimReport {
+    /// The JSON as plc-sim wrote it (Null when there was none or it is not JSON).
+    pub json: Value,
+    /// The typed counts, or why they could not be read.
+    pub parsed: Result<SimReport, String>,
+}
+
+impl PlcSimReport {
+    /// From the report file's text (None: plc-sim wrote none).
+    pub fn from_text(text: Option<&str>) -> Self {
+        let Some(text) = text else {
+            return Self {
+                json: Value::Null,
+                parsed: Err("plc-sim wrote no report".to_string()),
+            };
+        };
+        Self {
+            json: serde_json::from_str(text).unwrap_or(Value::Null),
+            parsed: serde_json::from_str::<SimReport>(text)
+                .map_err(|err| format!("plc-sim's report does not read as its SimReport: {err}")),
+        }
+    }
+}
+
 /// Everything the supervisor learned about a run.
 #[derive(Debug, Clone)]
 pub struct RunReport {
@@ -105,9 +143,7 @@ pub struct RunReport {
     /// From the first child started to the report, s.
     pub total_s: f64,
     /// Why the run stopped.
-    pub stop_reason: String,
-    /// True when the stop was ordered (duration elapsed or SIGINT/SIGTERM).
-    pub ordered_stop: bool,
+    pub stop_reason: StopReason,
     /// True when the watchdog and the PLC reported parked before the stop.
     pub parked: bool,
     /// The vehicle's last heartbeat.
@@ -116,8 +152,8 @@ pub struct RunReport {
     pub watchdog: Option<WatchdogStatus>,
     /// plc-udp's last status.
     pub plc_link: Option<PlcStatus>,
-    /// plc-sim's own report, when the PLC was simulated.
-    pub plc_report: Option<Value>,
+    /// plc-sim's own report, when the PLC was simulated (None: a real PLC).
+    pub plc_sim: Option<PlcSimReport>,
     /// Every process.
     pub processes: Vec<ProcessReport>,
     /// The supervisor's own placement.
@@ -137,19 +173,12 @@ impl RunReport {
         self.vehicle.map_or(0, |b| b.loops)
     }
 
-    fn plc_violations(&self) -> Option<u64> {
-        self.plc_report
-            .as_ref()
-            .and_then(|r| r.get("violations"))
-            .and_then(Value::as_u64)
-    }
-
     /// Why the run is not clean, one line each; empty when it parked without a latched
     /// fault, every process exited cleanly, none had to be restarted, the PLC saw no
     /// violation and the stop was ordered (duration or signal).
     pub fn problems(&self) -> Vec<String> {
         let mut problems = Vec::new();
-        if !self.ordered_stop {
+        if !self.stop_reason.is_ordered() {
             problems.push(format!("stopped by {}", self.stop_reason));
         }
         if !self.parked {
@@ -178,9 +207,20 @@ impl RunReport {
         for process in self.processes.iter().filter(|p| !p.exited_ok) {
             problems.push(format!("{} ended: {}", process.name, process.exit));
         }
-        match self.plc_violations() {
-            Some(0) | None => {}
-            Some(n) => problems.push(format!("the PLC counted {n} violation(s)")),
+        if let Some(plc_sim) = &self.plc_sim {
+            match &plc_sim.parsed {
+                Err(why) => problems.push(why.clone()),
+                Ok(report) if report.violations > 0 => problems.push(format!(
+                    "the PLC counted {} violation(s) {:?}",
+                    report.violations,
+                    report
+                        .violations_by_kind
+                        .iter()
+                        .filter(|(_, n)| **n > 0)
+                        .collect::<Vec<_>>()
+                )),
+                Ok(_) => {}
+            }
         }
         problems
     }
@@ -230,7 +270,10 @@ impl RunReport {
                 "max": us(p.e2e_total_max_ns),
             })
         });
-        let mut plc = self.plc_report.clone().unwrap_or(Value::Null);
+        let mut plc = self
+            .plc_sim
+            .as_ref()
+            .map_or(Value::Null, |p| p.json.clone());
         if plc.is_null() {
             if let Some(p) = &self.plc_link {
                 // A real PLC: what its status datagrams said.
@@ -260,7 +303,7 @@ impl RunReport {
             "tick_rate_hz": (tick_rate_hz * 10.0).round() / 10.0,
             "deadline_misses": self.deadline_misses(),
             "timer_deadline_misses": self.vehicle.map_or(0, |b| b.deadline_misses),
-            "stop_reason": self.stop_reason,
+            "stop_reason": self.stop_reason.to_string(),
             "parked": self.parked,
             "clean": self.clean(),
             "problems": self.problems(),
@@ -306,8 +349,23 @@ impl RunReport {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    /// A plc-sim report as plc-sim writes it, with `violations` speed violations.
+    fn plc_sim_report(violations: u64) -> PlcSimReport {
+        let mut sim = efds_plc_sim::PlcSim::new(efds_plc_sim::SimSettings::from_config(
+            &efds_config::Config::default(),
+        ))
+        .unwrap();
+        sim.step();
+        let mut value = serde_json::to_value(sim.report()).unwrap();
+        value["exit_reason"] = json!("duration elapsed");
+        value["violations"] = json!(violations);
+        value["violations_by_kind"]["speed"] = json!(violations);
+        PlcSimReport::from_text(Some(&value.to_string()))
+    }
 
     fn parked_report() -> RunReport {
         let watchdog = WatchdogStatus {
@@ -317,13 +375,12 @@ mod tests {
         RunReport {
             run_s: 10.0,
             total_s: 11.0,
-            stop_reason: "duration elapsed".to_string(),
-            ordered_stop: true,
+            stop_reason: StopReason::DurationElapsed,
             parked: true,
             vehicle: None,
             watchdog: Some(watchdog),
             plc_link: None,
-            plc_report: Some(json!({ "violations": 0 })),
+            plc_sim: Some(plc_sim_report(0)),
             processes: vec![ProcessReport {
                 name: "mca".to_string(),
                 pid: 7,
@@ -359,12 +416,14 @@ mod tests {
         });
         report.processes[0].exited_ok = false;
         report.processes[0].exit = "signal 9".to_string();
-        report.plc_report = Some(json!({ "violations": 2 }));
+        report.plc_sim = Some(plc_sim_report(2));
         report.watchdog.as_mut().unwrap().state = WatchdogState::Fault.code();
         report.watchdog.as_mut().unwrap().fault_limit = LimitKind::Spike.code();
         report.parked = false;
-        report.ordered_stop = false;
-        report.stop_reason = "process ik sent no heartbeat for 1.2 s (stalled?)".to_string();
+        report.stop_reason = StopReason::HeartbeatStale {
+            stage: "ik",
+            silent_s: 1.2,
+        };
         let problems = report.problems();
         assert_eq!(problems.len(), 6, "{problems:#?}");
         for needle in [
@@ -381,5 +440,29 @@ mod tests {
             );
         }
         assert_eq!(report.to_json()["clean"], false);
+    }
+
+    /// A plc-sim report that is missing, not JSON, or has its `violations` key renamed is
+    /// a problem of its own, never a clean zero; with a real PLC there is none to read.
+    #[test]
+    fn an_unreadable_plc_sim_report_is_never_clean() {
+        let mut report = parked_report();
+        report.plc_sim = Some(PlcSimReport::from_text(None));
+        assert_eq!(
+            report.problems(),
+            vec!["plc-sim wrote no report".to_string()]
+        );
+        report.plc_sim = Some(PlcSimReport::from_text(Some("{ not json")));
+        assert_eq!(report.problems().len(), 1, "{:?}", report.problems());
+        let mut renamed = plc_sim_report(0).json;
+        let count = renamed["violations"].take();
+        renamed.as_object_mut().unwrap().remove("violations");
+        renamed["violation_count"] = count;
+        report.plc_sim = Some(PlcSimReport::from_text(Some(&renamed.to_string())));
+        let problems = report.problems();
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert!(problems[0].contains("violations"), "{problems:?}");
+        report.plc_sim = None;
+        assert!(report.clean(), "{:?}", report.problems());
     }
 }

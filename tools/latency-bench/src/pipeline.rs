@@ -90,15 +90,13 @@ fn spawn(
         .with_context(|| format!("cannot start {}", path.display()))
 }
 
-/// The part of plc-sim's report the bench reads.
+/// The part of plc-sim's report the bench reads: its counts as plc-sim's own
+/// [`efds_plc_sim::SimReport`] (a renamed or missing count is an error, never a zero),
+/// and the arrival timing.
 #[derive(Debug, Deserialize)]
 struct PlcSimReport {
-    #[serde(default)]
-    datagrams_received: u64,
-    #[serde(default)]
-    violations: u64,
-    #[serde(default)]
-    datagrams_malformed: std::collections::BTreeMap<String, u64>,
+    #[serde(flatten)]
+    sim: efds_plc_sim::SimReport,
     arrival_timing: ArrivalTiming,
 }
 
@@ -414,12 +412,12 @@ pub fn run_iceoryx2(
         timing.kernel_stamped, timing.datagrams_timed
     ));
     if check {
-        let malformed: u64 = report.datagrams_malformed.values().sum();
-        result.payload_errors += malformed + report.violations;
-        if malformed + report.violations > 0 {
+        let malformed: u64 = report.sim.datagrams_malformed.values().sum();
+        result.payload_errors += malformed + report.sim.violations;
+        if malformed + report.sim.violations > 0 {
             result.notes.push(format!(
                 "plc-sim: {malformed} malformed datagrams, {} violations of {} received",
-                report.violations, report.datagrams_received
+                report.sim.violations, report.sim.datagrams_received
             ));
         }
     }
