@@ -11,8 +11,8 @@ use serde::Deserialize;
 
 use crate::{check, ConfigError};
 
-/// Gravity used by the consistency checks, m/s² (docs/models.md §0).
-const GRAVITY_M_S2: f64 = 9.81;
+// Gravity for the consistency checks (docs/models.md §0): the one constant of shared-types.
+use shared_types::GRAVITY_M_S2;
 
 /// `[vehicle]`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]

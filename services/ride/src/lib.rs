@@ -39,8 +39,8 @@ use road::{
 };
 use surface::RoadSurface;
 
-/// Gravity, m/s² (docs/models.md §0).
-pub const GRAVITY_M_S2: f64 = 9.81;
+/// Gravity, m/s² (docs/models.md §0): the one constant of shared-types.
+pub use shared_types::GRAVITY_M_S2;
 
 /// The ISO 8608 class of a config class name (`None` for "none").
 pub fn road_class_of(name: RoadClassName) -> Option<RoadClass> {

@@ -38,11 +38,8 @@ pub fn run_relay<I: Carried, O: Carried>(
             let started_ns = monotonic_ns();
             let header = *sample.header();
             let mut result = step(&sample);
-            let out_header = result.header_mut();
-            *out_header = SampleHeader::for_sample::<O>(header.tick, header.t_origin_ns);
             // The hop from the upstream stage to this one travels with the sample.
-            out_header.t_input_publish_ns = header.t_publish_ns;
-            out_header.t_input_receive_ns = started_ns;
+            *result.header_mut() = SampleHeader::relayed::<O>(&header, started_ns);
             let published_ns = output.publish(result)?;
             stats.record_loop(published_ns.saturating_sub(started_ns));
             if published_ns > header.t_origin_ns + period_ns {

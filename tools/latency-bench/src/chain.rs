@@ -155,10 +155,10 @@ impl Stamper {
     }
 }
 
-/// Copy tick and origin from the input header, as the pipeline's relay does.
+/// The output's header from the input's, as the pipeline's relay makes it (the receive
+/// time is the trace's business here).
 fn relay_header<I: Sample, O: Sample>(input: &I, output: &mut O) {
-    let header = input.header();
-    *output.header_mut() = SampleHeader::for_sample::<O>(header.tick, header.t_origin_ns);
+    *output.header_mut() = SampleHeader::relayed::<O>(input.header(), 0);
 }
 
 /// The MCA stage.

@@ -22,12 +22,12 @@ use efds_mca::vestibular::{
     platform_angular_velocity, platform_specific_force, Perceived, Vestibular, VestibularModel,
 };
 use efds_mca::Mca;
-use efds_vehicle::VehicleModel;
+use efds_vehicle::{InputHold, VehicleModel};
 use efds_watchdog::Watchdog;
 use serde::Serialize;
 use shared_types::{
-    mca_flags, DriverInput, OperatorCommandKind, SampleHeader, VehicleMotion, WatchdogState,
-    GRAVITY_M_S2,
+    mca_flags, ActuatorCommand, DriverInput, OperatorCommandKind, PlatformPose, SampleHeader,
+    VehicleMotion, WatchdogState, GRAVITY_M_S2,
 };
 
 use metrics::AxisMetrics;
@@ -171,7 +171,8 @@ enum Driver<'a> {
         input: Box<InputCore>,
         vehicle: Box<VehicleModel>,
         input_every: u64,
-        held_input: DriverInput,
+        /// The vehicle process's hold of the 20 ms input (stale input coasts).
+        hold: InputHold,
         last_motion: Option<VehicleMotion>,
     },
     Recorded {
@@ -221,7 +222,7 @@ pub fn run(
             input_every: (u64::from(config.pipeline.input_period_ms) * 1_000_000
                 / period_ns.max(1))
             .max(1),
-            held_input: DriverInput::default(),
+            hold: InputHold::new((config.watchdog.driver_input_stale_ms * 1e6) as u64),
             last_motion: None,
         },
         MotionSource::Recorded(track) => Driver::Recorded {
@@ -280,17 +281,21 @@ pub fn run(
                 input,
                 vehicle,
                 input_every,
-                held_input,
+                hold,
                 last_motion,
             } => {
-                // The input runs at the start of every input period, as its process does.
+                // The input runs at the start of every input period, as its process does,
+                // and is held (published at this tick's time) as the vehicle holds it.
                 if (tick - 1) % *input_every == 0 {
                     let t_input_s = (tick - 1) as f64 * tick_period_s;
-                    *held_input = input.step(t_input_s, last_motion.as_ref());
+                    let mut driver_input = input.step(t_input_s, last_motion.as_ref());
+                    driver_input.header.t_publish_ns = t_origin_ns;
+                    hold.hold(driver_input);
                 }
-                let motion = vehicle.step(held_input);
+                let held = hold.at(t_origin_ns);
+                let motion = vehicle.step(&held.input);
                 *last_motion = Some(motion);
-                (motion, *held_input, [motion.roll_rad, motion.pitch_rad])
+                (motion, *hold.held(), [motion.roll_rad, motion.pitch_rad])
             }
             Driver::Recorded {
                 track,
@@ -307,10 +312,12 @@ pub fn run(
             }
         };
         motion.header = SampleHeader::for_sample::<VehicleMotion>(tick, t_origin_ns);
+        // Relayed as the processes relay them (each sample its own layout version; one
+        // simulated clock, so the hops take no time).
         let mut pose = mca.step(&motion);
-        pose.header = motion.header;
+        pose.header = SampleHeader::relayed::<PlatformPose>(&motion.header, t_origin_ns);
         let mut command = ik.step(&pose);
-        command.header = motion.header;
+        command.header = SampleHeader::relayed::<ActuatorCommand>(&pose.header, t_origin_ns);
         let output = watchdog.step(t_origin_ns, operator.take(), Some(&command), None);
 
         if let Some(rec) = &mut recorder {
