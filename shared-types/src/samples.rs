@@ -55,6 +55,19 @@ impl SampleHeader {
             layout_version: S::LAYOUT_VERSION,
         }
     }
+
+    /// The header of a sample of type `O` that a stage made from `input`, which it took at
+    /// `received_ns`: the input's tick and origin, the input's publish time and the receive
+    /// time (the hop's two ends), and `O`'s own layout version. Sequence and publish time
+    /// are the publisher's to stamp. Every relaying stage, latency-bench and replay use
+    /// this one function.
+    pub fn relayed<O: Sample>(input: &SampleHeader, received_ns: u64) -> Self {
+        Self {
+            t_input_publish_ns: input.t_publish_ns,
+            t_input_receive_ns: received_ns,
+            ..Self::for_sample::<O>(input.tick, input.t_origin_ns)
+        }
+    }
 }
 
 macro_rules! impl_sample {
@@ -264,7 +277,7 @@ impl_sample!(ApprovedSetpoint, 2, 160);
 /// The watchdog's state, counters and last transition, every tick it runs.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::WatchdogStatus.v3")]
+#[type_name("efds::WatchdogStatus.v4")]
 pub struct WatchdogStatus {
     /// Common header.
     pub header: SampleHeader,
@@ -291,8 +304,12 @@ pub struct WatchdogStatus {
     /// Operator commands and button intents dropped because the queue was full (an
     /// e-stop is never dropped).
     pub operator_commands_dropped: u32,
+    /// The approved path's own time since the watchdog last left live motion (soft start
+    /// or active) until the path arrived at the middle, ns: the time it needed to park
+    /// (still counting while it drives there; 0 before it first left live motion).
+    pub park_path_time_ns: u64,
 }
-impl_sample!(WatchdogStatus, 3, 232);
+impl_sample!(WatchdogStatus, 4, 240);
 
 /// The PLC's status as plc-udp last received it, plus the link's own counters.
 #[repr(C)]
@@ -421,6 +438,27 @@ mod tests {
         check::<StageHeartbeat>("StageHeartbeat");
     }
 
+    /// A relayed header keeps tick and origin, carries the hop's two ends, and takes the
+    /// output's own layout version (not the input's).
+    #[test]
+    fn a_relayed_header_has_the_outputs_layout_version() {
+        let mut input = SampleHeader::for_sample::<VehicleMotion>(42, 1_000);
+        input.t_publish_ns = 1_200;
+        input.sequence = 9;
+        let out = SampleHeader::relayed::<PlatformPose>(&input, 1_300);
+        assert_eq!((out.tick, out.t_origin_ns), (42, 1_000));
+        assert_eq!(
+            (out.t_input_publish_ns, out.t_input_receive_ns),
+            (1_200, 1_300)
+        );
+        assert_eq!(out.layout_version, PlatformPose::LAYOUT_VERSION);
+        assert_eq!(
+            (out.sequence, out.t_publish_ns),
+            (0, 0),
+            "the publisher stamps these"
+        );
+    }
+
     #[test]
     fn header_is_first_and_48_bytes() {
         assert_eq!(core::mem::size_of::<SampleHeader>(), 48);
@@ -452,7 +490,7 @@ mod tests {
         );
         assert_eq!(
             core::mem::size_of::<WatchdogStatus>(),
-            48 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 6 * 4
+            48 + LIMIT_KIND_SLOTS * 8 + 4 * 8 + 6 * 4 + 8
         );
         assert_eq!(
             core::mem::size_of::<PlcStatus>(),

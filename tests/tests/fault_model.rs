@@ -57,13 +57,12 @@ fn check_case(
     let distance_m = watch["distance_at_fault_m"].as_f64().unwrap_or(f64::NAN);
     let speed_m_s = watch["speed_at_fault_m_s"].as_f64().unwrap_or(f64::NAN);
     let park_s = watch["time_to_park_s"].as_f64().unwrap_or(f64::NAN);
-    // The bound is in the watchdog path's time: without upstream commands the watchdog
-    // steps on its own ~1 ms wait, which on this machine comes every few ms, and its path
-    // advances at most two periods per step, so its parking can take longer in wall time.
+    // The bound is in the watchdog path's time, which the watchdog publishes: without
+    // upstream commands it steps on its own ~1 ms clock, which on this machine comes
+    // every few ms, and its path never catches up more than a few periods after a stall,
+    // so its parking can take longer in wall time than in path time.
     let path_s = watch["path_time_to_park_s"].as_f64().unwrap_or(f64::NAN);
     let bound_s = park_time_bound_s(&config, distance_m, speed_m_s);
-    // `path_s` is an upper bound of the path's time (setpoints the watch missed count at
-    // two periods each), so it may exceed the wall time; the bound is what must hold.
     assert!(
         path_s <= bound_s,
         "{case}: parked in {path_s} s of path time ({park_s} s wall) from {distance_m} m at {speed_m_s} m/s; bound {bound_s} s: {watch}"

@@ -36,6 +36,11 @@ pub struct WatchdogParams {
     /// A `PlcStatus` sample older than this (its publish time to now) counts as a PLC that
     /// does not follow (a frozen or dead plc-udp), ms; plc-udp publishes every 10 ms.
     pub plc_status_max_age_ms: f64,
+    /// How long the PLC may report parking, parked or off while the watchdog drives
+    /// (soft start, active) before that is a `plc-fault`, ms: long enough for the PLC's
+    /// first status after a soft start (status every 10 ms), short against the PLC's own
+    /// parking.
+    pub plc_not_following_ms: f64,
     /// A command older than this (origin time to now) is stale, ms.
     pub stale_after_ms: f64,
     /// Without a fresh command for this long while active, the watchdog faults and parks, ms.
@@ -69,6 +74,7 @@ impl Default for WatchdogParams {
             start_request_timeout_ms: 1000.0,
             start_plc_tolerance_m: 0.0005,
             plc_status_max_age_ms: 50.0,
+            plc_not_following_ms: 100.0,
             stale_after_ms: 10.0,
             park_after_stale_ms: 50.0,
             persistent_breach_commands: 20,
@@ -141,6 +147,12 @@ impl WatchdogParams {
         check::in_range(
             "watchdog.plc_status_max_age_ms",
             self.plc_status_max_age_ms,
+            20.0,
+            10_000.0,
+        )?;
+        check::in_range(
+            "watchdog.plc_not_following_ms",
+            self.plc_not_following_ms,
             20.0,
             10_000.0,
         )?;

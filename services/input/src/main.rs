@@ -124,8 +124,10 @@ fn run() -> anyhow::Result<()> {
     let mut wheel_lost = false;
     let mut stale_periods: u64 = 0;
     let prefix = context.prefix();
-    let motion =
-        SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?.subscriber()?;
+    // Passive: the input runs on its own 20 ms clock; the vehicle's 1 ms publish must not
+    // wake it.
+    let motion = SampleService::<VehicleMotion>::open_or_create(&context.node, prefix)?
+        .passive_subscriber()?;
     let mut input_out =
         SampleService::<DriverInput>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
@@ -142,7 +144,6 @@ fn run() -> anyhow::Result<()> {
         if let Some(sample) = motion.receive_latest()? {
             latest_motion = Some(sample);
         }
-        motion.clear_notifications()?;
         // Scenario time counts input periods from the start of this process.
         let t_s = (tick.tick - 1) as f64 * period_s;
         if wheel_lost && tick.tick.is_multiple_of(REOPEN_EVERY_PERIODS) {

@@ -117,6 +117,9 @@ impl<S: Carried> SampleService<S> {
             .event()
             .max_notifiers(spec.max_notifiers)
             .max_listeners(spec.max_listeners)
+            // One event id is used (the default, 0): every drain of a listener walks all
+            // `event_id_max_value + 1` counters, 256 by default (~1.3 µs per wake-up).
+            .event_id_max_value(1)
             .max_nodes(32)
             .open_or_create()
             .map_err(|e| PortError::new("cannot open event service", &full, e))?;
@@ -202,6 +205,15 @@ impl<S: Carried> PassiveSubscriber<S> {
             .receive()
             .map(|sample| sample.map(|s| *s))
             .map_err(|e| PortError::new("cannot receive on", &self.name, e))
+    }
+
+    /// Drain the buffer; the newest sample, if any.
+    pub fn receive_latest(&self) -> Result<Option<S>, PortError> {
+        let mut latest = None;
+        while let Some(sample) = self.receive()? {
+            latest = Some(sample);
+        }
+        Ok(latest)
     }
 }
 

@@ -24,7 +24,7 @@ use shared_types::{
 /// What the watchdog believes of the PLC from plc-udp's latest status: the PLC's own state
 /// while the link is live. A link that timed out, or that never carried a status, counts
 /// as a PLC that does not follow ([`PlcState::Off`]): while soft-starting or active that
-/// becomes a plc-fault after `PLC_NOT_FOLLOWING_NS`, so the platform is never driven
+/// becomes a plc-fault after `watchdog.plc_not_following_ms`, so the platform is never driven
 /// toward a PLC nobody hears (a PLC that stopped answering, or none at all).
 pub fn plc_state_from_status(status: &PlcStatus) -> PlcState {
     match PlcLinkState::from_code(status.link_state) {
@@ -38,10 +38,6 @@ const ARRIVED_POSITION_M: f64 = 1e-4;
 const ARRIVED_SPEED_M_S: f64 = 1e-3;
 /// Tolerance for the 0.01 mm quantisation and rounding in the spike check, m.
 const SPIKE_TOLERANCE_M: f64 = 1e-4;
-/// How long the PLC may report parking/parked/off while the watchdog drives before that
-/// is a fault, ns: long enough for the PLC's first status after a soft start (status
-/// every 10 ms), short against the PLC's own parking.
-const PLC_NOT_FOLLOWING_NS: u64 = 100_000_000;
 /// The most periods of path one step may cover (see [`Watchdog::step`]): longer than the
 /// shell's fallback wake-ups (a few periods), short enough that a stall is not jumped over.
 const MAX_CATCH_UP_PERIODS: u32 = 10;
@@ -89,6 +85,7 @@ struct Limits {
     start_request_ns: u64,
     start_plc_tolerance_m: f64,
     plc_status_max_age_ns: u64,
+    plc_not_following_ns: u64,
 }
 
 /// One finding of the command check.
@@ -146,6 +143,11 @@ pub struct Watchdog {
     reset_pending: bool,
     soft_start_from_m: [f64; MAX_ACTUATORS],
     soft_start_elapsed_s: f64,
+    /// The path's own time since the watchdog left live motion (soft start or active),
+    /// until its path arrived at the middle: the time it needed to park, published.
+    park_path_s: f64,
+    /// True while `park_path_s` counts (left live motion, not yet at the middle).
+    park_timing: bool,
     last_step_ns: Option<u64>,
     /// Since when the watchdog has been running without a gap longer than the freshness
     /// limit (its own stalls do not count against upstream).
@@ -207,6 +209,7 @@ impl Watchdog {
             start_request_ns: (params.start_request_timeout_ms * 1e6) as u64,
             start_plc_tolerance_m: params.start_plc_tolerance_m,
             plc_status_max_age_ns: (params.plc_status_max_age_ms * 1e6) as u64,
+            plc_not_following_ns: (params.plc_not_following_ms * 1e6) as u64,
         };
         let mut axes = [Axis::default(); MAX_ACTUATORS];
         for axis in axes.iter_mut().take(limits.actuator_count) {
@@ -245,6 +248,8 @@ impl Watchdog {
             reset_pending: false,
             soft_start_from_m: [middle_m; MAX_ACTUATORS],
             soft_start_elapsed_s: 0.0,
+            park_path_s: 0.0,
+            park_timing: false,
             last_step_ns: None,
             awake_since_ns: 0,
             plc_not_following_since_ns: None,
@@ -691,7 +696,7 @@ impl Watchdog {
     /// watchdog then never sends anything but e-stop (or park) to it, so only an
     /// operator reset can clear either (ISO 13850: the host must not release it). While
     /// the watchdog drives, a PLC that keeps parking (or parked, or off) for longer than
-    /// [`PLC_NOT_FOLLOWING_NS`] — plc-udp told it to park after a silence, or it timed
+    /// `watchdog.plc_not_following_ms` — plc-udp told it to park after a silence, or it timed
     /// out by itself — faults too, so the watchdog parks its own path instead of driving
     /// a platform that no longer follows.
     fn check_plc(&mut self, now_ns: u64) {
@@ -721,7 +726,7 @@ impl Watchdog {
         match plc_state {
             Some(PlcState::Parking | PlcState::Parked | PlcState::Off) => {
                 let since = *self.plc_not_following_since_ns.get_or_insert(now_ns);
-                if now_ns.saturating_sub(since) > PLC_NOT_FOLLOWING_NS {
+                if now_ns.saturating_sub(since) > self.limits.plc_not_following_ns {
                     self.plc_not_following_since_ns = None;
                     self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcFault);
                 }
@@ -789,6 +794,13 @@ impl Watchdog {
     }
 
     fn transition(&mut self, now_ns: u64, next: WatchdogState, reason: TransitionReason) {
+        let live = |state| matches!(state, WatchdogState::SoftStart | WatchdogState::Active);
+        if live(self.state) && !live(next) {
+            self.park_path_s = 0.0;
+            self.park_timing = true;
+        } else if live(next) {
+            self.park_timing = false;
+        }
         if next == WatchdogState::SoftStart {
             self.soft_start_elapsed_s = 0.0;
             for (from, axis) in self.soft_start_from_m.iter_mut().zip(&self.axes) {
@@ -917,9 +929,21 @@ impl Watchdog {
             self.axes[i] = track(self.axes[i], wanted_m_s[i], &limits, dt_s);
         }
         self.verify_attitude(&previous, dt_s);
+        if self.park_timing {
+            self.park_path_s += dt_s;
+            if self.at_middle() {
+                self.park_timing = false;
+            }
+        }
         if matches!(self.state, WatchdogState::Parking) && self.at_middle() {
             self.transition(now_ns, WatchdogState::Parked, TransitionReason::ParkDone);
         }
+    }
+
+    /// The path's own time from leaving live motion to arriving at the middle, s (still
+    /// counting while it drives there; 0 before the first time it left live motion).
+    pub fn park_path_time_s(&self) -> f64 {
+        self.park_path_s
     }
 
     /// The new path strokes must keep the tilt and the roll and pitch rates (finite
@@ -1027,6 +1051,7 @@ impl Watchdog {
             fault_limit: self.fault_limit.map_or(u32::MAX, LimitKind::code),
             start_refusal: self.start_refusal.code(),
             operator_commands_dropped: self.operator_dropped,
+            park_path_time_ns: (self.park_path_s * 1e9) as u64,
         };
         WatchdogOutput { setpoint, status }
     }

@@ -31,9 +31,12 @@ fn run() -> anyhow::Result<()> {
     let prefix = context.prefix();
     let node = &context.node;
     let commands = SampleService::<ActuatorCommand>::open_or_create(node, prefix)?.subscriber()?;
-    let operator = SampleService::<OperatorCommand>::open_or_create(node, prefix)?.subscriber()?;
-    let driver = SampleService::<DriverInput>::open_or_create(node, prefix)?.subscriber()?;
-    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.subscriber()?;
+    // Side inputs are passive (no listener): drained each turn, they never wake anyone.
+    let operator =
+        SampleService::<OperatorCommand>::open_or_create(node, prefix)?.passive_subscriber()?;
+    let driver =
+        SampleService::<DriverInput>::open_or_create(node, prefix)?.passive_subscriber()?;
+    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
     let mut approved =
         SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.publisher()?;
     let mut status = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.publisher()?;
@@ -69,15 +72,12 @@ fn run() -> anyhow::Result<()> {
                 }
             }
         }
-        operator.clear_notifications()?;
         while let Some(input) = driver.receive()? {
             watchdog.note_driver_input(&input);
         }
-        driver.clear_notifications()?;
         if let Some(latest) = plc.receive_latest()? {
             watchdog.note_plc_status(&latest);
         }
-        plc.clear_notifications()?;
         let mut stepped = false;
         while let Some(command) = commands.receive()? {
             let started_ns = monotonic_ns();

@@ -3,6 +3,8 @@ use shared_types::StartRefusal;
 
 const PERIOD_NS: u64 = 1_000_000;
 const DT_S: f64 = 1e-3;
+/// The documented default of `watchdog.plc_not_following_ms` (100 ms), ns.
+const PLC_NOT_FOLLOWING_NS: u64 = 100_000_000;
 
 fn watchdog() -> Watchdog {
     Watchdog::new(&WatchdogParams::default(), &PlatformParams::default(), DT_S).unwrap()
@@ -428,6 +430,7 @@ fn e_stop_is_immediate_and_a_reset_leaves_the_platform_still_until_a_park() {
 fn park_command_returns_to_the_middle_and_reports_parked() {
     let mut wd = watchdog();
     let mut tick = run_to_active(&mut wd);
+    assert_eq!(wd.park_path_time_s(), 0.0, "never left live motion yet");
     let mut judge = PathJudge::new();
     let out = wd.step(
         tick * PERIOD_NS,
@@ -435,6 +438,7 @@ fn park_command_returns_to_the_middle_and_reports_parked() {
         None,
         None,
     );
+    let park_tick = tick;
     judge.observe(&out.setpoint);
     assert_eq!(wd.state(), WatchdogState::Parking);
     while wd.state() != WatchdogState::Parked {
@@ -444,9 +448,22 @@ fn park_command_returns_to_the_middle_and_reports_parked() {
         assert!(tick < 100_000);
     }
     judge.assert_within_limits();
+    // Steps 1 ms apart: the published park time is the path's time from the park command
+    // to arrival, one period per step (the park step itself included).
+    let expected_s = (tick - park_tick + 1) as f64 * DT_S;
+    assert!(
+        (wd.park_path_time_s() - expected_s).abs() <= 1.5 * DT_S,
+        "{} s vs {expected_s} s",
+        wd.park_path_time_s()
+    );
     let out = wd.step((tick + 1) * PERIOD_NS, None, None, None);
     assert_eq!(out.setpoint.mode, SetpointMode::Park.code());
     assert_eq!(out.status.reason, TransitionReason::ParkDone.code());
+    // Frozen once arrived, and published.
+    let frozen_ns = out.status.park_path_time_ns;
+    assert!((frozen_ns as f64 * 1e-9 - expected_s).abs() <= 1.5 * DT_S);
+    let later = wd.step((tick + 500) * PERIOD_NS, None, None, None);
+    assert_eq!(later.status.park_path_time_ns, frozen_ns);
     for s in &out.setpoint.stroke_m[..3] {
         assert!((s - 0.175).abs() <= 1e-4);
     }

@@ -18,7 +18,7 @@ use clap::{Parser, Subcommand};
 use efds_config::Config;
 use efds_runtime::clock::monotonic_ns;
 use efds_runtime::ports::{
-    create_node, quiet_iceoryx2_logging, Ipc, Node, SampleService, SampleSubscriber,
+    create_node, quiet_iceoryx2_logging, Ipc, Node, PassiveSubscriber, SampleService,
 };
 use serde_json::{json, Value};
 use shared_types::{
@@ -104,7 +104,8 @@ fn run() -> anyhow::Result<()> {
         None => None,
     };
     check_timeout(send.timeout)?;
-    let watchdog = SampleService::<WatchdogStatus>::open_or_create(&node, prefix)?.subscriber()?;
+    let watchdog =
+        SampleService::<WatchdogStatus>::open_or_create(&node, prefix)?.passive_subscriber()?;
     let mut operator =
         SampleService::<OperatorCommand>::open_or_create(&node, prefix)?.publisher()?;
     operator.publish(OperatorCommand {
@@ -121,7 +122,8 @@ fn run() -> anyhow::Result<()> {
     let deadline = Instant::now() + Duration::from_secs_f64(send.timeout);
     let mut last = None;
     loop {
-        watchdog.wait(Duration::from_millis(5))?;
+        // A passive subscriber (no listener): polled, so the 1 ms stages never wake it.
+        std::thread::sleep(Duration::from_millis(5));
         if let Some(status) = watchdog.receive_latest()? {
             last = Some(status);
         }
@@ -181,6 +183,7 @@ fn watchdog_json(status: Option<&WatchdogStatus>) -> Value {
         "commands_received": w.commands_received,
         "start_refusal": StartRefusal::from_code(w.start_refusal).map_or("?", StartRefusal::as_str),
         "operator_commands_dropped": w.operator_commands_dropped,
+        "park_path_time_s": w.park_path_time_ns as f64 * 1e-9,
         "limit_hits": hits,
     })
 }
@@ -201,12 +204,14 @@ fn plc_json(status: Option<&PlcStatus>) -> Value {
 
 fn status(node: &Node<Ipc>, prefix: &str, timeout_s: f64) -> anyhow::Result<()> {
     check_timeout(timeout_s)?;
-    let watchdog = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.subscriber()?;
-    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.subscriber()?;
+    let watchdog =
+        SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
+    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
     let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
     let (mut w, mut p) = (None, None);
     while Instant::now() < deadline && (w.is_none() || p.is_none()) {
-        watchdog.wait(Duration::from_millis(5))?;
+        // A passive subscriber (no listener): polled, so the 1 ms stages never wake it.
+        std::thread::sleep(Duration::from_millis(5));
         w = watchdog.receive_latest()?.or(w);
         p = plc.receive_latest()?.or(p);
     }
@@ -240,10 +245,11 @@ fn watch(
     let prefix = config.pipeline.service_prefix.as_str();
     let middle_m = config.platform.stroke_middle_m();
     let n = config.platform.actuator_count();
-    let watchdog: SampleSubscriber<WatchdogStatus> =
-        SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.subscriber()?;
-    let approved = SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.subscriber()?;
-    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.subscriber()?;
+    let watchdog: PassiveSubscriber<WatchdogStatus> =
+        SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
+    let approved =
+        SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.passive_subscriber()?;
+    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
     let started_ns = monotonic_ns();
     let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
     // The approved path's farthest distance from the middle and its fastest speed, of
@@ -253,15 +259,8 @@ fn watch(
     let mut last_status: Option<WatchdogStatus> = None;
     let mut parked: Option<PlcStatus> = None;
     let mut was_live = false;
-    // The watchdog path's own time from the fault on: it advances by the time between
-    // its steps, at most two tick periods per step (after a stall it resumes instead of
-    // jumping). Setpoints the watch missed (sequence gaps) count at two periods each, so
-    // this is an upper bound of the path's time.
-    let max_step_ns = 2 * u64::from(config.pipeline.tick_period_us) * 1000;
-    let mut path_ns = 0u64;
-    let mut last_setpoint: Option<(u64, u32)> = None;
     while Instant::now() < deadline {
-        approved.wait(Duration::from_millis(1))?;
+        std::thread::sleep(Duration::from_millis(1));
         while let Some(setpoint) = approved.receive()? {
             let k = (setpoint.actuator_count as usize).min(n);
             let path_now = (0..k).fold((0.0, 0.0), |(d, v), i| {
@@ -273,14 +272,6 @@ fn watch(
             let state = WatchdogState::from_code(setpoint.watchdog_state);
             if fault.is_none() && live(state) {
                 path_at_fault = path_now;
-            }
-            if was_live && !live(state) {
-                let now = (setpoint.header.t_origin_ns, setpoint.header.sequence);
-                if let Some((t, seq)) = last_setpoint {
-                    let steps = u64::from(now.1.wrapping_sub(seq).max(1));
-                    path_ns += now.0.saturating_sub(t).min(steps * max_step_ns);
-                }
-                last_setpoint = Some(now);
             }
         }
         while let Some(status) = watchdog.receive()? {
@@ -319,7 +310,8 @@ fn watch(
             "t_fault_ns": t_fault_ns,
             "t_parked_ns": t_parked_ns,
             "time_to_park_s": time_to_park_s,
-            "path_time_to_park_s": path_ns as f64 * 1e-9,
+            // The watchdog's own path time to park, as it publishes it.
+            "path_time_to_park_s": last_status.map(|s| s.park_path_time_ns as f64 * 1e-9),
             "distance_at_fault_m": path_at_fault.0,
             "speed_at_fault_m_s": path_at_fault.1,
             "fault": watchdog_json(fault.as_ref()),
