@@ -197,8 +197,45 @@ fn sigkill_of_the_ik_parks_without_a_violation() {
     sigkill_parks("ik");
 }
 
+/// Wait until the watchdog's fault path has brought the platform to the middle: the PLC
+/// reports parked and the watchdog's own park path time has stopped counting (it counts
+/// until its path is at the middle) while commands kept arriving. A reset before that is
+/// answered by `stopped` where the path is (a reset never moves anything, docs/safety.md),
+/// and `reset --wait parked` then waits in vain: how long the fault's park takes (0.05 m/s
+/// from wherever the fault came) is not the case's point.
+fn wait_fault_park(rig: &TestRig, timeout_s: f64) {
+    let deadline = std::time::Instant::now() + Duration::from_secs_f64(timeout_s);
+    let mut previous: Option<(u64, f64)> = None;
+    loop {
+        let output = rig.operator(&["status"]);
+        let status: Value = serde_json::from_slice(&output.stdout).unwrap_or(Value::Null);
+        let watchdog = &status["watchdog"];
+        // Only a fault parks by itself; any other state is the caller's to judge.
+        if watchdog["state"].as_str() != Some("fault") {
+            return;
+        }
+        let plc_parked = status["plc_link"]["plc_state"].as_str() == Some("parked");
+        let now = (
+            watchdog["commands_received"].as_u64().unwrap_or(0),
+            watchdog["park_path_time_s"].as_f64().unwrap_or(f64::NAN),
+        );
+        if let Some((commands, path_s)) = previous {
+            if plc_parked && now.0 > commands && now.1 == path_s {
+                return;
+            }
+        }
+        previous = Some(now);
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the fault's park did not reach the middle within {timeout_s} s: {status}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 /// Answer a latched fault: reset (to parked at the middle), start (soft start to active).
 fn reset_and_start(rig: &TestRig) {
+    wait_fault_park(rig, 20.0);
     rig.operator_until("reset", "parked", 10.0);
     rig.operator_until("start", "active", 15.0);
 }
@@ -419,6 +456,7 @@ fn watchdog_status(rig: &TestRig) -> Value {
 /// the middle.
 #[test]
 fn a_buggy_vehicle_motion_publisher_never_reaches_the_plc() {
+    let _slot = drive_slot();
     let rig = TestRig::new("bug-vehicle-motion", EXTRA);
     let report_path = report_arg(&rig);
     let mut supervisor =
