@@ -10,18 +10,61 @@
 
 use serde::Deserialize;
 
+use crate::section::config_section;
 use crate::{check, ConfigError};
 
-/// The names of the scripted scenarios, as written in `input.scenario`.
-///
-/// The input crate implements each of them; its `scenario_names()` returns this list.
-pub const SCENARIO_NAMES: &[&str] = &[
-    "double-lane-change",
-    "braking",
-    "steady-state-circle",
-    "step-steer",
-    "city",
-];
+/// The scripted scenarios, as `input.scenario` names them (kebab-case); the input crate
+/// drives each of them (its `ScenarioKind` is this type).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scenario {
+    /// ISO 3888-1 double lane change at the set speed, after a run-up, repeated.
+    DoubleLaneChange,
+    /// Accelerate, hold the speed, brake to a stop, stand still, repeated.
+    Braking,
+    /// ISO 4138 constant-radius steady-state circle: a left circle of the configured
+    /// radius, driven from the start speed with a slowly rising speed up to the end speed,
+    /// which is then held.
+    SteadyStateCircle,
+    /// ISO 7401 step steer: straight at the test speed, a fast steering ramp to a fixed
+    /// angle with the throttle held, then centre, brake to a stop; finished.
+    StepSteer,
+    /// A square city loop of four straights and four left turns, with stop lines in the
+    /// middle of straights 2 and 4, repeated.
+    City,
+}
+
+impl Scenario {
+    /// Every scenario, in config-name order.
+    pub const ALL: [Scenario; 5] = [
+        Scenario::DoubleLaneChange,
+        Scenario::Braking,
+        Scenario::SteadyStateCircle,
+        Scenario::StepSteer,
+        Scenario::City,
+    ];
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scenario::DoubleLaneChange => "double-lane-change",
+            Scenario::Braking => "braking",
+            Scenario::SteadyStateCircle => "steady-state-circle",
+            Scenario::StepSteer => "step-steer",
+            Scenario::City => "city",
+        }
+    }
+
+    /// The scenario of a config name (command lines: `replay --scenario`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|kind| kind.name() == name)
+    }
+
+    /// Every config name, comma-separated (for messages).
+    pub fn names() -> String {
+        Self::ALL.map(Scenario::name).join(", ")
+    }
+}
 
 /// How far the vehicle's centre may be off the centre of the narrowest ISO 3888-1 lane, m:
 /// lane 1 is `1.1·W + 0.25` m wide, which leaves `(0.1·W + 0.25)/2` m either side.
@@ -56,137 +99,96 @@ impl InputSourceKind {
     }
 }
 
+config_section! {
 /// `[input]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct InputParams {
+pub struct InputParams in "input" |s| {
     /// `"scripted"` (a manoeuvre from `scenario`) or `"csv"` (playback of `csv_path`).
-    pub source: InputSourceKind,
-    /// The scripted scenario, one of [`SCENARIO_NAMES`].
-    pub scenario: String,
+    source: InputSourceKind = InputSourceKind::Scripted;
+    /// The scripted scenario.
+    scenario: Scenario = Scenario::DoubleLaneChange;
     /// The CSV file played back when `source = "csv"`; empty = none.
-    pub csv_path: String,
+    csv_path: String = String::new();
     /// Vehicle width W for the ISO 3888-1 lane widths, m (Golf IV: 1.73 m).
-    pub vehicle_width_m: f64,
+    vehicle_width_m: f64 = 1.73, in_range(1.0, 2.6);
     /// Wheelbase the driver model assumes in its pure-pursuit law, m (Golf IV: 2.51 m).
-    pub driver_wheelbase_m: f64,
+    driver_wheelbase_m: f64 = 2.51, in_range(1.5, 4.5);
     /// Set speed of the double lane change, km/h.
-    pub lane_change_speed_km_h: f64,
+    lane_change_speed_km_h: f64 = 60.0, above(0.0, 150.0);
+    /// Rate at which the speed reference ramps to a new set speed, m/s².
+    reference_acceleration_m_s2: f64 = 2.0, above(0.0, 10.0);
     /// Straight from the start position (x = 0) to the first course, m; long enough to
     /// reach the set speed from standstill and settle.
-    pub run_up_m: f64,
+    run_up_m: f64 = 150.0, in_range(s.min_run_up_m(), 100_000.0);
     /// Straight after the end of the course (section 6) before the course starts again, m.
-    pub recovery_m: f64,
+    recovery_m: f64 = 75.0, in_range(10.0, 100_000.0);
     /// Lateral distance from the lane centre, towards the next lane, at which the reference
     /// path passes the entry and exit cones of a lane next to a transition, m. It lengthens
     /// the transitions (lower lateral acceleration) the way a driver uses the lane width;
     /// 0 = the path leaves and reaches the lane centres exactly at the cones.
-    pub path_offset_at_cones_m: f64,
+    // Half the slack of the narrowest lane keeps the other half for tracking errors, and
+    // keeps the transitions short enough that the path is on the lane centre at the
+    // middle of every lane section.
+    path_offset_at_cones_m: f64 = 0.1, in_range(0.0, 0.5 * narrowest_lane_slack_m(s.vehicle_width_m));
     /// Preview time of the pure-pursuit driver: look-ahead distance = speed × this, s.
-    pub preview_time_s: f64,
+    preview_time_s: f64 = 0.5, above(0.0, 5.0);
     /// Smallest look-ahead distance of the pure-pursuit driver (at low speed), m.
-    pub min_preview_m: f64,
+    min_preview_m: f64 = 4.0, above(0.0, 50.0);
     /// Yaw-rate feedback of the scripted driver: the road-wheel angle is
     /// `atan(L·(κ + gain·(κ − r/v)))` with κ the pure-pursuit curvature and r/v the
     /// curvature the car drives; 0 = plain pure pursuit. It damps the overshoot of a car
     /// whose yaw lags the steering (tyres, understeer).
-    pub yaw_rate_gain: f64,
+    yaw_rate_gain: f64 = 2.0, in_range(0.0, 10.0);
     /// Steering-wheel rate limit of the scripted driver, °/s.
-    pub steering_wheel_rate_limit_deg_s: f64,
+    steering_wheel_rate_limit_deg_s: f64 = 720.0, above(0.0, 5000.0);
     /// Steering-wheel angle limit (either direction) of the scripted driver, °.
-    pub max_steering_wheel_angle_deg: f64,
+    max_steering_wheel_angle_deg: f64 = 540.0, above(0.0, 540.0);
     /// Proportional gain of the speed controller, pedal ratio per m/s of speed error, s/m.
-    pub speed_kp_s_per_m: f64,
+    speed_kp_s_per_m: f64 = 0.5, above(0.0, 10.0);
     /// Integral gain of the speed controller, pedal ratio per m of integrated speed error, 1/m.
-    pub speed_ki_per_m: f64,
-    /// Rate at which the speed reference ramps to a new set speed, m/s².
-    pub reference_acceleration_m_s2: f64,
+    speed_ki_per_m: f64 = 0.2, in_range(0.0, 10.0);
     /// `braking`: speed from which the car brakes, km/h.
-    pub braking_speed_km_h: f64,
+    braking_speed_km_h: f64 = 100.0, above(0.0, 250.0);
     /// `braking`: time held at that speed before braking, s.
-    pub braking_hold_s: f64,
+    braking_hold_s: f64 = 3.0, in_range(0.0, 600.0);
     /// `braking`: brake pedal while braking and while standing still, 0…1.
-    pub braking_brake_ratio: f64,
+    braking_brake_ratio: f64 = 1.0, above(0.0, 1.0);
     /// `braking`: time standing still before accelerating again, s.
-    pub braking_standstill_s: f64,
+    braking_standstill_s: f64 = 3.0, in_range(0.0, 600.0);
     /// `steady-state-circle` (ISO 4138, constant radius): radius of the circle, m.
-    pub circle_radius_m: f64,
+    circle_radius_m: f64 = 40.0, in_range(10.0, 500.0);
     /// `steady-state-circle`: speed at which the slow speed ramp starts, km/h.
-    pub circle_start_speed_km_h: f64,
+    circle_start_speed_km_h: f64 = 20.0, above(0.0, 200.0);
     /// `steady-state-circle`: speed at which the ramp ends (then held), km/h.
-    pub circle_end_speed_km_h: f64,
+    circle_end_speed_km_h: f64 = 55.0, in_range(s.circle_start_speed_km_h, 200.0);
     /// `steady-state-circle`: rate of the slow speed ramp, m/s² (quasi-steady: ≤ 0.2).
-    pub circle_speed_rate_m_s2: f64,
+    circle_speed_rate_m_s2: f64 = 0.1, above(0.0, 0.2);
     /// `step-steer` (ISO 7401): speed of the test, km/h.
-    pub step_steer_speed_km_h: f64,
+    step_steer_speed_km_h: f64 = 80.0, above(0.0, 200.0);
     /// `step-steer`: time held at the speed (within 1 %) before the step, s.
-    pub step_steer_hold_s: f64,
+    step_steer_hold_s: f64 = 2.0, in_range(0.0, 600.0);
     /// `step-steer`: steering-wheel angle of the step, ° (positive: left).
-    pub step_steer_wheel_angle_deg: f64,
+    step_steer_wheel_angle_deg: f64 = 30.0, in_range(-s.max_steering_wheel_angle_deg, s.max_steering_wheel_angle_deg);
     /// `step-steer`: duration of the linear steering ramp from 0 to the angle, s (ISO 7401:
     /// 10 % to 90 % within 0.15 s, so at most 0.1875 s).
-    pub step_steer_ramp_s: f64,
+    step_steer_ramp_s: f64 = 0.1, above(0.0, 0.15 / 0.8);
     /// `step-steer`: time the angle and the throttle are held after the ramp, s; then the
     /// wheel returns to centre, the car brakes to a stop and the scenario is finished.
-    pub step_steer_duration_s: f64,
+    step_steer_duration_s: f64 = 4.0, above(0.0, 600.0);
     /// `city`: length of each of the four straights of the square loop, m.
-    pub city_block_m: f64,
+    city_block_m: f64 = 120.0, in_range(40.0, 10_000.0);
     /// `city`: radius of the four left turns joining the straights, m.
-    pub city_corner_radius_m: f64,
+    city_corner_radius_m: f64 = 12.0, in_range(5.0, 0.25 * s.city_block_m);
     /// `city`: cruising speed on the straights, km/h.
-    pub city_speed_km_h: f64,
+    city_speed_km_h: f64 = 50.0, above(0.0, 130.0);
     /// `city`: speed through the turns, km/h.
-    pub city_corner_speed_km_h: f64,
+    city_corner_speed_km_h: f64 = 25.0, in_range(1.0, s.city_speed_km_h);
     /// `city`: deceleration the driver plans with before turns and stop lines, m/s².
-    pub city_deceleration_m_s2: f64,
+    city_deceleration_m_s2: f64 = 1.5, in_range(0.3, 8.0);
     /// `city`: time standing at each stop line (middle of straights 2 and 4), s.
-    pub city_stop_s: f64,
+    city_stop_s: f64 = 3.0, in_range(0.0, 600.0);
     /// `[input.wheel]`: the real steering wheel and pedals (`source = "wheel"`).
-    pub wheel: WheelParams,
+    wheel: WheelParams = WheelParams::default();
 }
-
-impl Default for InputParams {
-    fn default() -> Self {
-        Self {
-            source: InputSourceKind::Scripted,
-            scenario: "double-lane-change".into(),
-            csv_path: String::new(),
-            vehicle_width_m: 1.73,
-            driver_wheelbase_m: 2.51,
-            lane_change_speed_km_h: 60.0,
-            run_up_m: 150.0,
-            recovery_m: 75.0,
-            path_offset_at_cones_m: 0.1,
-            preview_time_s: 0.5,
-            min_preview_m: 4.0,
-            yaw_rate_gain: 2.0,
-            steering_wheel_rate_limit_deg_s: 720.0,
-            max_steering_wheel_angle_deg: 540.0,
-            speed_kp_s_per_m: 0.5,
-            speed_ki_per_m: 0.2,
-            reference_acceleration_m_s2: 2.0,
-            braking_speed_km_h: 100.0,
-            braking_hold_s: 3.0,
-            braking_brake_ratio: 1.0,
-            braking_standstill_s: 3.0,
-            circle_radius_m: 40.0,
-            circle_start_speed_km_h: 20.0,
-            circle_end_speed_km_h: 55.0,
-            circle_speed_rate_m_s2: 0.1,
-            step_steer_speed_km_h: 80.0,
-            step_steer_hold_s: 2.0,
-            step_steer_wheel_angle_deg: 30.0,
-            step_steer_ramp_s: 0.1,
-            step_steer_duration_s: 4.0,
-            city_block_m: 120.0,
-            city_corner_radius_m: 12.0,
-            city_speed_km_h: 50.0,
-            city_corner_speed_km_h: 25.0,
-            city_deceleration_m_s2: 1.5,
-            city_stop_s: 3.0,
-            wheel: WheelParams::default(),
-        }
-    }
 }
 
 impl InputParams {
@@ -245,13 +247,7 @@ impl InputParams {
 
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !SCENARIO_NAMES.contains(&self.scenario.as_str()) {
-            return Err(ConfigError::invalid(
-                "input.scenario",
-                format!("{:?}", self.scenario),
-                format!("one of {}", SCENARIO_NAMES.join(", ")),
-            ));
-        }
+        self.check_keys()?;
         if self.source == InputSourceKind::Csv && self.csv_path.trim().is_empty() {
             return Err(ConfigError::invalid(
                 "input.csv_path",
@@ -259,154 +255,7 @@ impl InputParams {
                 "the path of a CSV file when input.source = \"csv\"",
             ));
         }
-        check::in_range("input.vehicle_width_m", self.vehicle_width_m, 1.0, 2.6)?;
-        check::in_range(
-            "input.driver_wheelbase_m",
-            self.driver_wheelbase_m,
-            1.5,
-            4.5,
-        )?;
-        check::above(
-            "input.lane_change_speed_km_h",
-            self.lane_change_speed_km_h,
-            0.0,
-            150.0,
-        )?;
-        check::above(
-            "input.reference_acceleration_m_s2",
-            self.reference_acceleration_m_s2,
-            0.0,
-            10.0,
-        )?;
-        check::in_range(
-            "input.run_up_m",
-            self.run_up_m,
-            self.min_run_up_m(),
-            100_000.0,
-        )?;
-        check::in_range("input.recovery_m", self.recovery_m, 10.0, 100_000.0)?;
-        // Half the slack of the narrowest lane keeps the other half for tracking errors, and
-        // keeps the transitions short enough that the path is on the lane centre at the
-        // middle of every lane section.
-        check::in_range(
-            "input.path_offset_at_cones_m",
-            self.path_offset_at_cones_m,
-            0.0,
-            0.5 * narrowest_lane_slack_m(self.vehicle_width_m),
-        )?;
-        check::above("input.preview_time_s", self.preview_time_s, 0.0, 5.0)?;
-        check::above("input.min_preview_m", self.min_preview_m, 0.0, 50.0)?;
-        check::in_range("input.yaw_rate_gain", self.yaw_rate_gain, 0.0, 10.0)?;
-        check::above(
-            "input.steering_wheel_rate_limit_deg_s",
-            self.steering_wheel_rate_limit_deg_s,
-            0.0,
-            5000.0,
-        )?;
-        check::above(
-            "input.max_steering_wheel_angle_deg",
-            self.max_steering_wheel_angle_deg,
-            0.0,
-            540.0,
-        )?;
-        check::above("input.speed_kp_s_per_m", self.speed_kp_s_per_m, 0.0, 10.0)?;
-        check::in_range("input.speed_ki_per_m", self.speed_ki_per_m, 0.0, 10.0)?;
-        check::above(
-            "input.braking_speed_km_h",
-            self.braking_speed_km_h,
-            0.0,
-            250.0,
-        )?;
-        check::in_range("input.braking_hold_s", self.braking_hold_s, 0.0, 600.0)?;
-        check::above(
-            "input.braking_brake_ratio",
-            self.braking_brake_ratio,
-            0.0,
-            1.0,
-        )?;
-        check::in_range(
-            "input.braking_standstill_s",
-            self.braking_standstill_s,
-            0.0,
-            600.0,
-        )?;
-        self.validate_new_scenarios()?;
         self.wheel.validate()
-    }
-
-    fn validate_new_scenarios(&self) -> Result<(), ConfigError> {
-        check::in_range("input.circle_radius_m", self.circle_radius_m, 10.0, 500.0)?;
-        check::above(
-            "input.circle_start_speed_km_h",
-            self.circle_start_speed_km_h,
-            0.0,
-            200.0,
-        )?;
-        check::in_range(
-            "input.circle_end_speed_km_h",
-            self.circle_end_speed_km_h,
-            self.circle_start_speed_km_h,
-            200.0,
-        )?;
-        check::above(
-            "input.circle_speed_rate_m_s2",
-            self.circle_speed_rate_m_s2,
-            0.0,
-            0.2,
-        )?;
-        check::above(
-            "input.step_steer_speed_km_h",
-            self.step_steer_speed_km_h,
-            0.0,
-            200.0,
-        )?;
-        check::in_range(
-            "input.step_steer_hold_s",
-            self.step_steer_hold_s,
-            0.0,
-            600.0,
-        )?;
-        check::in_range(
-            "input.step_steer_wheel_angle_deg",
-            self.step_steer_wheel_angle_deg,
-            -self.max_steering_wheel_angle_deg,
-            self.max_steering_wheel_angle_deg,
-        )?;
-        // ISO 7401: 10 % to 90 % of the angle within 0.15 s; a linear ramp takes 0.8 of its
-        // duration for that, so at most 0.1875 s.
-        check::above(
-            "input.step_steer_ramp_s",
-            self.step_steer_ramp_s,
-            0.0,
-            0.15 / 0.8,
-        )?;
-        check::above(
-            "input.step_steer_duration_s",
-            self.step_steer_duration_s,
-            0.0,
-            600.0,
-        )?;
-        check::in_range("input.city_block_m", self.city_block_m, 40.0, 10_000.0)?;
-        check::in_range(
-            "input.city_corner_radius_m",
-            self.city_corner_radius_m,
-            5.0,
-            0.25 * self.city_block_m,
-        )?;
-        check::above("input.city_speed_km_h", self.city_speed_km_h, 0.0, 130.0)?;
-        check::in_range(
-            "input.city_corner_speed_km_h",
-            self.city_corner_speed_km_h,
-            1.0,
-            self.city_speed_km_h,
-        )?;
-        check::in_range(
-            "input.city_deceleration_m_s2",
-            self.city_deceleration_m_s2,
-            0.3,
-            8.0,
-        )?;
-        check::in_range("input.city_stop_s", self.city_stop_s, 0.0, 600.0)
     }
 }
 
@@ -552,73 +401,54 @@ impl AxisParams {
     }
 }
 
+config_section! {
 /// `[input.wheel]`: a real steering wheel and pedals, read through Linux evdev
 /// (`/dev/input/event*`). docs/wheel.md says how to find and calibrate one.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct WheelParams {
+pub struct WheelParams in "input.wheel" |s| {
+    // A Logitech G29 as the kernel's hid-logitech driver reports it: steering ABS_X
+    // 0…65535 rising to the right, pedals 0…255 falling when pressed.
     /// The device: a path (`/dev/input/event5`) or a part of the device's name
     /// (`"G29"`, case-insensitive); `input --list-devices` lists them.
-    pub device: String,
+    device: String = "G29".into();
     /// Steering-wheel rotation from full left to full right lock, ° (900 for most wheels);
     /// raw_min … raw_max of the steering axis spans this.
-    pub lock_to_lock_deg: f64,
+    lock_to_lock_deg: f64 = 900.0, in_range(90.0, 1440.0);
     /// Forward gears the shift buttons step through (1 = single ratio: no shifting).
-    pub gears: i32,
+    gears: i32 = 1, int(1, 8);
     /// Key code (evdev, `--show-axes` prints it) that shifts up; 0 = none.
-    pub gear_up_key: u16,
+    gear_up_key: u16 = 0;
     /// Key code that shifts down; 0 = none.
-    pub gear_down_key: u16,
+    gear_down_key: u16 = 0;
     /// Key code of the driver's start button (platform soft start); 0 = none.
-    pub start_key: u16,
+    start_key: u16 = 0;
     /// Key code of the park button; 0 = none.
-    pub park_key: u16,
+    park_key: u16 = 0;
     /// Key code of the emergency-stop button; 0 = none.
-    pub estop_key: u16,
+    estop_key: u16 = 0;
     /// Key code of the fault-reset button; 0 = none.
-    pub reset_key: u16,
+    reset_key: u16 = 0;
     /// The steering wheel (axis, calibration; `raw_centre` used).
-    pub steering: AxisParams,
+    steering: AxisParams = AxisParams {
+        axis: "ABS_X".into(),
+        raw_min: 0.0,
+        raw_max: 65535.0,
+        raw_centre: 32767.5,
+        invert: true,
+        dead_zone_ratio: 0.0,
+    };
     /// The throttle pedal.
-    pub throttle: AxisParams,
+    throttle: AxisParams = AxisParams::pedal("ABS_Z", 255.0, true);
     /// The brake pedal.
-    pub brake: AxisParams,
+    brake: AxisParams = AxisParams::pedal("ABS_RZ", 255.0, true);
     /// The clutch pedal (axis "" = none).
-    pub clutch: AxisParams,
+    clutch: AxisParams = AxisParams::pedal("ABS_Y", 255.0, true);
 }
-
-impl Default for WheelParams {
-    fn default() -> Self {
-        // A Logitech G29 as the kernel's hid-logitech driver reports it: steering ABS_X
-        // 0…65535 rising to the right, pedals 0…255 falling when pressed.
-        Self {
-            device: "G29".into(),
-            lock_to_lock_deg: 900.0,
-            gears: 1,
-            gear_up_key: 0,
-            gear_down_key: 0,
-            start_key: 0,
-            park_key: 0,
-            estop_key: 0,
-            reset_key: 0,
-            steering: AxisParams {
-                axis: "ABS_X".into(),
-                raw_min: 0.0,
-                raw_max: 65535.0,
-                raw_centre: 32767.5,
-                invert: true,
-                dead_zone_ratio: 0.0,
-            },
-            throttle: AxisParams::pedal("ABS_Z", 255.0, true),
-            brake: AxisParams::pedal("ABS_RZ", 255.0, true),
-            clutch: AxisParams::pedal("ABS_Y", 255.0, true),
-        }
-    }
 }
 
 impl WheelParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.check_keys()?;
         if self.device.trim().is_empty() {
             return Err(ConfigError::invalid(
                 "input.wheel.device",
@@ -626,13 +456,6 @@ impl WheelParams {
                 "a device path (/dev/input/eventN) or a part of its name",
             ));
         }
-        check::in_range(
-            "input.wheel.lock_to_lock_deg",
-            self.lock_to_lock_deg,
-            90.0,
-            1440.0,
-        )?;
-        check::int_in_range("input.wheel.gears", i64::from(self.gears), 1, 8)?;
         self.steering.validate("input.wheel.steering", false)?;
         self.throttle.validate("input.wheel.throttle", false)?;
         self.brake.validate("input.wheel.brake", false)?;
@@ -657,18 +480,28 @@ mod tests {
     }
 
     #[test]
-    fn unknown_scenario_is_named() {
-        let params = InputParams {
-            scenario: "slalom".into(),
-            ..InputParams::default()
-        };
-        let err = params.validate().unwrap_err();
-        let text = err.to_string();
+    fn scenarios_parse_by_name_and_an_unknown_one_is_named_with_the_known_ones() {
+        #[derive(Deserialize)]
+        struct Wrap {
+            input: InputParams,
+        }
+        for scenario in Scenario::ALL {
+            let text = format!("[input]\nscenario = \"{}\"\n", scenario.name());
+            let parsed: Wrap = toml::from_str(&text).unwrap();
+            assert_eq!(parsed.input.scenario, scenario);
+            assert_eq!(Scenario::from_name(scenario.name()), Some(scenario));
+        }
+        let err = crate::Config::from_toml_str(
+            "[input]\nscenario = \"slalom\"\n",
+            std::path::Path::new("x.toml"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
-            text.contains("slalom") && text.contains("braking"),
-            "{text}"
+            err.contains("slalom") && err.contains("scenario") && err.contains("step-steer"),
+            "{err}"
         );
-        assert_eq!(key_of(err), "input.scenario");
+        assert_eq!(Scenario::from_name("slalom"), None);
     }
 
     #[test]
@@ -759,9 +592,9 @@ mod tests {
 
     #[test]
     fn new_scenarios_are_named_and_their_keys_checked() {
-        for name in ["steady-state-circle", "step-steer", "city"] {
+        for scenario in Scenario::ALL {
             let params = InputParams {
-                scenario: name.into(),
+                scenario,
                 ..InputParams::default()
             };
             params.validate().unwrap();

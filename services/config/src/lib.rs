@@ -13,6 +13,7 @@ pub mod pipeline;
 pub mod platform;
 pub mod plc_sim;
 pub mod road;
+mod section;
 pub mod vehicle;
 pub mod watchdog;
 

@@ -34,7 +34,8 @@
 
 use serde::Deserialize;
 
-use crate::{check, ConfigError};
+use crate::section::config_section;
+use crate::ConfigError;
 
 /// Which classical motion-cueing algorithm runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -57,142 +58,105 @@ impl McaAlgorithm {
     }
 }
 
+/// The largest corner frequency a filter key takes, rad/s.
+const MAX_OMEGA_RAD_S: f64 = 1000.0;
+/// The largest damping ratio a filter key takes.
+const MAX_DAMPING: f64 = 10.0;
+/// The largest scale (gain before a filter) a key takes.
+const MAX_SCALE: f64 = 2.0;
+
+config_section! {
 /// `[mca]`. Filter orders are 1 or 2; a first-order section ignores its `_damping`.
 /// Scales are dimensionless gains applied before the filter of their channel.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct McaParams {
+pub struct McaParams in "mca" |s| {
     /// `"mca1"` or `"mca2"`.
-    pub algorithm: McaAlgorithm,
-
+    algorithm: McaAlgorithm = McaAlgorithm::Mca1;
+    // Table 3.18, longitudinal acceleration: k_f 0.2, ω_n 0.54, ζ 1.
     /// Gain on the longitudinal specific force f_x before its tilt low-pass.
-    pub tilt_longitudinal_scale: f64,
+    tilt_longitudinal_scale: f64 = 0.2, in_range(0.0, MAX_SCALE);
     /// Order (1 or 2) of the longitudinal tilt low-pass.
-    pub tilt_longitudinal_lp_order: u32,
+    tilt_longitudinal_lp_order: u32 = 2, int(1, 2);
     /// Corner (natural) frequency of the longitudinal tilt low-pass, rad/s.
-    pub tilt_longitudinal_lp_omega_rad_s: f64,
+    tilt_longitudinal_lp_omega_rad_s: f64 = 0.54, above(0.0, MAX_OMEGA_RAD_S);
     /// Damping ratio of the longitudinal tilt low-pass (order 2 only).
-    pub tilt_longitudinal_lp_damping: f64,
+    tilt_longitudinal_lp_damping: f64 = 1.0, above(0.0, MAX_DAMPING);
+    // Table 3.18, lateral acceleration: ω_n 0.63, ζ 1.5; k_f 0.2 (printed 0.25) by
+    // `mca-design`: the largest gain that keeps a 0.5 g step inside ±7° uncapped.
     /// Gain on the lateral specific force f_y before its tilt low-pass.
-    pub tilt_lateral_scale: f64,
+    tilt_lateral_scale: f64 = 0.2, in_range(0.0, MAX_SCALE);
     /// Order (1 or 2) of the lateral tilt low-pass.
-    pub tilt_lateral_lp_order: u32,
+    tilt_lateral_lp_order: u32 = 2, int(1, 2);
     /// Corner (natural) frequency of the lateral tilt low-pass, rad/s.
-    pub tilt_lateral_lp_omega_rad_s: f64,
+    tilt_lateral_lp_omega_rad_s: f64 = 0.63, above(0.0, MAX_OMEGA_RAD_S);
     /// Damping ratio of the lateral tilt low-pass (order 2 only).
-    pub tilt_lateral_lp_damping: f64,
+    tilt_lateral_lp_damping: f64 = 1.5, above(0.0, MAX_DAMPING);
     /// Cap on the `asin` argument of the tilt coordination, in g (the 0.5 g rule of
     /// ch. 3.3.2 against the Aubert effect).
-    pub tilt_max_specific_force_g: f64,
+    tilt_max_specific_force_g: f64 = 0.5, above(0.0, 0.5);
     /// Rate limit of the roll tilt, °/s (roll perception threshold, Table 3.17: 3 °/s).
-    pub tilt_roll_rate_limit_deg_s: f64,
+    tilt_roll_rate_limit_deg_s: f64 = 3.0, above(0.0, 30.0);
     /// Rate limit of the pitch tilt, °/s (pitch perception threshold, Table 3.17: 3.6 °/s).
-    pub tilt_pitch_rate_limit_deg_s: f64,
+    tilt_pitch_rate_limit_deg_s: f64 = 3.6, above(0.0, 30.0);
     /// Cap on the tilt and on the total roll and pitch the MCA outputs, ° (the rig: ±7°).
-    pub max_tilt_deg: f64,
-
+    // 30°: beyond it the subjective vertical is distorted (ch. 3.3.2).
+    max_tilt_deg: f64 = 7.0, above(0.0, 30.0);
+    // Table 3.18, roll angle: k_f 0.2, ω_n 0.6, ζ 1.
     /// Gain on the vehicle roll rate p before its high-pass.
-    pub roll_rate_scale: f64,
+    roll_rate_scale: f64 = 0.2, in_range(0.0, MAX_SCALE);
     /// Order (1 or 2) of the roll-rate high-pass. Order 2 washes a sustained rate out to
     /// zero angle; order 1 leaves `scale·p/ω` behind.
-    pub roll_rate_hp_order: u32,
+    roll_rate_hp_order: u32 = 2, int(1, 2);
     /// Corner (natural) frequency of the roll-rate high-pass, rad/s.
-    pub roll_rate_hp_omega_rad_s: f64,
+    roll_rate_hp_omega_rad_s: f64 = 0.6, above(0.0, MAX_OMEGA_RAD_S);
     /// Damping ratio of the roll-rate high-pass (order 2 only).
-    pub roll_rate_hp_damping: f64,
+    roll_rate_hp_damping: f64 = 1.0, above(0.0, MAX_DAMPING);
+    // Table 3.18, pitch angle: k_f 0.2, ω_n 1, ζ 1.91.
     /// Gain on the vehicle pitch rate q before its high-pass.
-    pub pitch_rate_scale: f64,
+    pitch_rate_scale: f64 = 0.2, in_range(0.0, MAX_SCALE);
     /// Order (1 or 2) of the pitch-rate high-pass.
-    pub pitch_rate_hp_order: u32,
+    pitch_rate_hp_order: u32 = 2, int(1, 2);
     /// Corner (natural) frequency of the pitch-rate high-pass, rad/s.
-    pub pitch_rate_hp_omega_rad_s: f64,
+    pitch_rate_hp_omega_rad_s: f64 = 1.0, above(0.0, MAX_OMEGA_RAD_S);
     /// Damping ratio of the pitch-rate high-pass (order 2 only).
-    pub pitch_rate_hp_damping: f64,
-
+    pitch_rate_hp_damping: f64 = 1.91, above(0.0, MAX_DAMPING);
+    // k_f and ζ from Table 3.18's vertical acceleration (0.3, 1.1); ω_n and the
+    // washout ours, for the heave workspace.
     /// Gain on the vertical specific force minus g before the heave high-pass.
-    pub heave_scale: f64,
+    heave_scale: f64 = 0.3, in_range(0.0, MAX_SCALE);
     /// Natural frequency of the second-order heave high-pass, rad/s.
-    pub heave_hp_omega_rad_s: f64,
+    heave_hp_omega_rad_s: f64 = 5.0, above(0.0, MAX_OMEGA_RAD_S);
     /// Damping ratio of the second-order heave high-pass.
-    pub heave_hp_damping: f64,
+    heave_hp_damping: f64 = 1.1, above(0.0, MAX_DAMPING);
     /// Corner frequency of the first-order washout after the heave high-pass, rad/s; it
     /// makes the doubly integrated heave return to zero under a sustained acceleration.
-    pub heave_washout_omega_rad_s: f64,
+    heave_washout_omega_rad_s: f64 = 2.0, above(0.0, MAX_OMEGA_RAD_S);
     /// Heave limit about neutral, m (the rest of the ±0.175 m stroke is left for ±7° of
     /// roll and pitch: 1.1 m × sin 7° ≈ 0.134 m at the front actuators).
-    pub heave_limit_m: f64,
-
+    heave_limit_m: f64 = 0.03, above(0.0, 1.0);
+    // eq. 3.83 / 3.86: second-order high-pass ω = 1 rad/s, ζ = 1; the gains by
+    // `mca-design` (a 0.5 g step and a 0.7 g, 0.4 Hz weave stay inside ±7°).
     /// MCA 2: gain of the high-passed longitudinal specific force coupled into pitch.
-    pub hf_longitudinal_scale: f64,
+    hf_longitudinal_scale: f64 = 0.15, in_range(0.0, MAX_SCALE);
     /// MCA 2: natural frequency of the second-order longitudinal high-pass, rad/s.
-    pub hf_longitudinal_hp_omega_rad_s: f64,
+    hf_longitudinal_hp_omega_rad_s: f64 = 1.0, above(0.0, MAX_OMEGA_RAD_S);
     /// MCA 2: damping ratio of the second-order longitudinal high-pass.
-    pub hf_longitudinal_hp_damping: f64,
+    hf_longitudinal_hp_damping: f64 = 1.0, above(0.0, MAX_DAMPING);
     /// MCA 2: gain of the high-passed lateral specific force coupled into roll.
-    pub hf_lateral_scale: f64,
+    hf_lateral_scale: f64 = 0.2, in_range(0.0, MAX_SCALE);
     /// MCA 2: natural frequency of the second-order lateral high-pass, rad/s.
-    pub hf_lateral_hp_omega_rad_s: f64,
+    hf_lateral_hp_omega_rad_s: f64 = 1.0, above(0.0, MAX_OMEGA_RAD_S);
     /// MCA 2: damping ratio of the second-order lateral high-pass.
-    pub hf_lateral_hp_damping: f64,
+    hf_lateral_hp_damping: f64 = 1.0, above(0.0, MAX_DAMPING);
     /// MCA 2: rate limit of the coupled high-frequency angle, °/s (below the watchdog's
     /// 30 °/s rate limit, so that an acceleration step does not make the platform jump).
-    pub hf_rate_limit_deg_s: f64,
+    hf_rate_limit_deg_s: f64 = 15.0, above(0.0, 90.0);
     /// MCA 2: corner of the first-order low-pass after the coupled angle's rate limiter,
     /// rad/s. A sampled input reaches the high-pass as steps, which it passes as steps;
     /// the rate limiter turns them into ramps whose corners are jumps of angular rate
     /// (unbounded stroke acceleration, refused by the watchdog); this low-pass bounds the
     /// angular acceleration by ω_s·2·`hf_rate_limit_deg_s`.
-    pub hf_smoothing_omega_rad_s: f64,
+    hf_smoothing_omega_rad_s: f64 = 10.0, above(0.0, MAX_OMEGA_RAD_S);
 }
-
-impl Default for McaParams {
-    fn default() -> Self {
-        Self {
-            algorithm: McaAlgorithm::Mca1,
-            // Table 3.18, longitudinal acceleration: k_f 0.2, ω_n 0.54, ζ 1.
-            tilt_longitudinal_scale: 0.2,
-            tilt_longitudinal_lp_order: 2,
-            tilt_longitudinal_lp_omega_rad_s: 0.54,
-            tilt_longitudinal_lp_damping: 1.0,
-            // Table 3.18, lateral acceleration: ω_n 0.63, ζ 1.5; k_f 0.2 (printed 0.25) by
-            // `mca-design`: the largest gain that keeps a 0.5 g step inside ±7° uncapped.
-            tilt_lateral_scale: 0.2,
-            tilt_lateral_lp_order: 2,
-            tilt_lateral_lp_omega_rad_s: 0.63,
-            tilt_lateral_lp_damping: 1.5,
-            tilt_max_specific_force_g: 0.5,
-            tilt_roll_rate_limit_deg_s: 3.0,
-            tilt_pitch_rate_limit_deg_s: 3.6,
-            max_tilt_deg: 7.0,
-            // Table 3.18, roll angle: k_f 0.2, ω_n 0.6, ζ 1.
-            roll_rate_scale: 0.2,
-            roll_rate_hp_order: 2,
-            roll_rate_hp_omega_rad_s: 0.6,
-            roll_rate_hp_damping: 1.0,
-            // Table 3.18, pitch angle: k_f 0.2, ω_n 1, ζ 1.91.
-            pitch_rate_scale: 0.2,
-            pitch_rate_hp_order: 2,
-            pitch_rate_hp_omega_rad_s: 1.0,
-            pitch_rate_hp_damping: 1.91,
-            // k_f and ζ from Table 3.18's vertical acceleration (0.3, 1.1); ω_n and the
-            // washout ours, for the heave workspace.
-            heave_scale: 0.3,
-            heave_hp_omega_rad_s: 5.0,
-            heave_hp_damping: 1.1,
-            heave_washout_omega_rad_s: 2.0,
-            heave_limit_m: 0.03,
-            // eq. 3.83 / 3.86: second-order high-pass ω = 1 rad/s, ζ = 1; the gains by
-            // `mca-design` (a 0.5 g step and a 0.7 g, 0.4 Hz weave stay inside ±7°).
-            hf_longitudinal_scale: 0.15,
-            hf_longitudinal_hp_omega_rad_s: 1.0,
-            hf_longitudinal_hp_damping: 1.0,
-            hf_lateral_scale: 0.2,
-            hf_lateral_hp_omega_rad_s: 1.0,
-            hf_lateral_hp_damping: 1.0,
-            hf_rate_limit_deg_s: 15.0,
-            hf_smoothing_omega_rad_s: 10.0,
-        }
-    }
 }
 
 impl McaParams {
@@ -238,112 +202,8 @@ impl McaParams {
 
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        const MAX_OMEGA_RAD_S: f64 = 1000.0;
-        const MAX_DAMPING: f64 = 10.0;
-        const MAX_SCALE: f64 = 2.0;
-        for (key, order) in [
-            (
-                "mca.tilt_longitudinal_lp_order",
-                self.tilt_longitudinal_lp_order,
-            ),
-            ("mca.tilt_lateral_lp_order", self.tilt_lateral_lp_order),
-            ("mca.roll_rate_hp_order", self.roll_rate_hp_order),
-            ("mca.pitch_rate_hp_order", self.pitch_rate_hp_order),
-        ] {
-            check::int_in_range(key, i64::from(order), 1, 2)?;
-        }
-        for (key, scale) in [
-            ("mca.tilt_longitudinal_scale", self.tilt_longitudinal_scale),
-            ("mca.tilt_lateral_scale", self.tilt_lateral_scale),
-            ("mca.roll_rate_scale", self.roll_rate_scale),
-            ("mca.pitch_rate_scale", self.pitch_rate_scale),
-            ("mca.heave_scale", self.heave_scale),
-            ("mca.hf_longitudinal_scale", self.hf_longitudinal_scale),
-            ("mca.hf_lateral_scale", self.hf_lateral_scale),
-        ] {
-            check::in_range(key, scale, 0.0, MAX_SCALE)?;
-        }
-        for (key, omega_rad_s) in [
-            (
-                "mca.tilt_longitudinal_lp_omega_rad_s",
-                self.tilt_longitudinal_lp_omega_rad_s,
-            ),
-            (
-                "mca.tilt_lateral_lp_omega_rad_s",
-                self.tilt_lateral_lp_omega_rad_s,
-            ),
-            (
-                "mca.roll_rate_hp_omega_rad_s",
-                self.roll_rate_hp_omega_rad_s,
-            ),
-            (
-                "mca.pitch_rate_hp_omega_rad_s",
-                self.pitch_rate_hp_omega_rad_s,
-            ),
-            ("mca.heave_hp_omega_rad_s", self.heave_hp_omega_rad_s),
-            (
-                "mca.heave_washout_omega_rad_s",
-                self.heave_washout_omega_rad_s,
-            ),
-            (
-                "mca.hf_longitudinal_hp_omega_rad_s",
-                self.hf_longitudinal_hp_omega_rad_s,
-            ),
-            (
-                "mca.hf_lateral_hp_omega_rad_s",
-                self.hf_lateral_hp_omega_rad_s,
-            ),
-            (
-                "mca.hf_smoothing_omega_rad_s",
-                self.hf_smoothing_omega_rad_s,
-            ),
-        ] {
-            check::above(key, omega_rad_s, 0.0, MAX_OMEGA_RAD_S)?;
-        }
-        for (key, damping) in [
-            (
-                "mca.tilt_longitudinal_lp_damping",
-                self.tilt_longitudinal_lp_damping,
-            ),
-            ("mca.tilt_lateral_lp_damping", self.tilt_lateral_lp_damping),
-            ("mca.roll_rate_hp_damping", self.roll_rate_hp_damping),
-            ("mca.pitch_rate_hp_damping", self.pitch_rate_hp_damping),
-            ("mca.heave_hp_damping", self.heave_hp_damping),
-            (
-                "mca.hf_longitudinal_hp_damping",
-                self.hf_longitudinal_hp_damping,
-            ),
-            ("mca.hf_lateral_hp_damping", self.hf_lateral_hp_damping),
-        ] {
-            check::above(key, damping, 0.0, MAX_DAMPING)?;
-        }
-        check::above(
-            "mca.tilt_max_specific_force_g",
-            self.tilt_max_specific_force_g,
-            0.0,
-            0.5,
-        )?;
-        check::above(
-            "mca.tilt_roll_rate_limit_deg_s",
-            self.tilt_roll_rate_limit_deg_s,
-            0.0,
-            30.0,
-        )?;
-        check::above(
-            "mca.tilt_pitch_rate_limit_deg_s",
-            self.tilt_pitch_rate_limit_deg_s,
-            0.0,
-            30.0,
-        )?;
-        // 30°: beyond it the subjective vertical is distorted (ch. 3.3.2).
-        check::above("mca.max_tilt_deg", self.max_tilt_deg, 0.0, 30.0)?;
-        check::above("mca.heave_limit_m", self.heave_limit_m, 0.0, 1.0)?;
-        check::above(
-            "mca.hf_rate_limit_deg_s",
-            self.hf_rate_limit_deg_s,
-            0.0,
-            90.0,
-        )
+        self.check_keys()?;
+        Ok(())
     }
 }
 

@@ -4,37 +4,31 @@ use std::net::SocketAddr;
 
 use serde::Deserialize;
 
+use crate::section::config_section;
 use crate::{check, ConfigError};
 
+config_section! {
 /// `[pipeline]`: rates, service names, memory locking.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PipelineParams {
+pub struct PipelineParams in "pipeline" |s| {
     /// Prefix of every iceoryx2 service name, so that pipelines never collide.
     /// Letters, digits, `_`, `-` and `/`; 1 to 64 characters.
-    pub service_prefix: String,
+    service_prefix: String = "efds".into();
     /// The vehicle's tick period, µs (1000 = 1 kHz; 250 to 10000).
-    pub tick_period_us: u32,
+    tick_period_us: u32 = 1000, int(250, 10_000);
     /// The driver input's period, ms (1 to 100; the dissertation's 20).
-    pub input_period_ms: u32,
+    input_period_ms: u32 = 20, int(1, 100);
     /// Lock all memory of each process (`mlockall`) so that no page fault stalls a tick.
-    pub lock_memory: bool,
+    lock_memory: bool = true;
+    /// The CPU wake-up latency held on `/dev/cpu_dma_latency` for the run, µs (0: idle
+    /// CPUs poll instead of sleeping deeply); −1 leaves the machine's setting alone.
+    cpu_dma_latency_us: i32 = 0, int(-1, 1_000_000);
 }
-
-impl Default for PipelineParams {
-    fn default() -> Self {
-        Self {
-            service_prefix: "efds".into(),
-            tick_period_us: 1000,
-            input_period_ms: 20,
-            lock_memory: true,
-        }
-    }
 }
 
 impl PipelineParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.check_keys()?;
         let prefix_ok = !self.service_prefix.is_empty()
             && self.service_prefix.len() <= 64
             && self
@@ -49,18 +43,7 @@ impl PipelineParams {
                 "1 to 64 characters of letters, digits, '_', '-', '/', not starting with '/'",
             ));
         }
-        check::int_in_range(
-            "pipeline.tick_period_us",
-            i64::from(self.tick_period_us),
-            250,
-            10_000,
-        )?;
-        check::int_in_range(
-            "pipeline.input_period_ms",
-            i64::from(self.input_period_ms),
-            1,
-            100,
-        )
+        Ok(())
     }
 }
 
@@ -191,54 +174,31 @@ pub enum PlcFormat {
     Bare,
 }
 
+config_section! {
 /// `[plc]`: the UDP link between plc-udp and the PLC.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PlcLinkParams {
+pub struct PlcLinkParams in "plc" |s| {
     /// Start the PLC simulator on `plc_address` in place of the real PLC.
-    pub simulated: bool,
+    simulated: bool = true;
     /// The PLC's address and port, where setpoints are sent.
-    pub plc_address: String,
+    plc_address: String = "127.0.0.1:50600".into();
     /// The host's address and port, where plc-udp listens for status datagrams.
-    pub host_address: String,
+    host_address: String = "127.0.0.1:50601".into();
     /// The datagram format.
-    pub format: PlcFormat,
+    format: PlcFormat = PlcFormat::V1;
     /// If approved setpoints stop for longer than this, plc-udp sends mode park, ms.
-    pub park_after_silence_ms: u32,
+    park_after_silence_ms: u32 = 50, int(2, 10_000);
     /// Status datagrams older than this make the link state `timeout`, ms.
-    pub status_timeout_ms: u32,
+    status_timeout_ms: u32 = 200, int(10, 60_000);
 }
-
-impl Default for PlcLinkParams {
-    fn default() -> Self {
-        Self {
-            simulated: true,
-            plc_address: "127.0.0.1:50600".into(),
-            host_address: "127.0.0.1:50601".into(),
-            format: PlcFormat::V1,
-            park_after_silence_ms: 50,
-            status_timeout_ms: 200,
-        }
-    }
 }
 
 impl PlcLinkParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.check_keys()?;
         self.plc_socket_addr()?;
         self.host_socket_addr()?;
-        check::int_in_range(
-            "plc.park_after_silence_ms",
-            i64::from(self.park_after_silence_ms),
-            2,
-            10_000,
-        )?;
-        check::int_in_range(
-            "plc.status_timeout_ms",
-            i64::from(self.status_timeout_ms),
-            10,
-            60_000,
-        )
+        Ok(())
     }
 
     /// The PLC's address.
@@ -262,25 +222,25 @@ fn parse_addr(key: &str, text: &str) -> Result<SocketAddr, ConfigError> {
     })
 }
 
+config_section! {
 /// `[supervisor]`: start-up, status and shut-down timing.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SupervisorParams {
+pub struct SupervisorParams in "supervisor" |s| {
     /// How long every stage has to report ready after start, s.
-    pub startup_timeout_s: f64,
+    startup_timeout_s: f64 = 10.0, in_range(0.5, 600.0);
     /// How long parking may take before the supervisor stops anyway, s.
-    pub park_timeout_s: f64,
+    park_timeout_s: f64 = 10.0, in_range(0.5, 600.0);
     /// A stage whose heartbeat is older than this is reported dead, s.
-    pub heartbeat_timeout_s: f64,
+    heartbeat_timeout_s: f64 = 1.0, in_range(0.2, 60.0);
     /// Start the watchdog's soft start as soon as every stage is ready.
-    pub auto_start: bool,
+    auto_start: bool = true;
     /// What to do when a model process (input, vehicle, mca, ik) dies: always park first
     /// and report; then stop everything, or restart the dead process and stay parked
     /// until an operator start. A dead watchdog, plc-udp or plc-sim always stops.
-    pub on_model_exit: ModelExitPolicy,
+    on_model_exit: ModelExitPolicy = ModelExitPolicy::ParkAndStop;
     /// With `park-and-restart`: restarts allowed per model process before the
     /// supervisor stops instead (a process that keeps dying is not restarted forever).
-    pub max_model_restarts: u32,
+    max_model_restarts: u32 = 3, int(0, 1000);
+}
 }
 
 /// `[supervisor] on_model_exit`.
@@ -294,41 +254,11 @@ pub enum ModelExitPolicy {
     ParkAndRestart,
 }
 
-impl Default for SupervisorParams {
-    fn default() -> Self {
-        Self {
-            startup_timeout_s: 10.0,
-            park_timeout_s: 10.0,
-            heartbeat_timeout_s: 1.0,
-            auto_start: true,
-            on_model_exit: ModelExitPolicy::ParkAndStop,
-            max_model_restarts: 3,
-        }
-    }
-}
-
 impl SupervisorParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::in_range(
-            "supervisor.startup_timeout_s",
-            self.startup_timeout_s,
-            0.5,
-            600.0,
-        )?;
-        check::in_range("supervisor.park_timeout_s", self.park_timeout_s, 0.5, 600.0)?;
-        check::in_range(
-            "supervisor.heartbeat_timeout_s",
-            self.heartbeat_timeout_s,
-            0.2,
-            60.0,
-        )?;
-        check::int_in_range(
-            "supervisor.max_model_restarts",
-            i64::from(self.max_model_restarts),
-            0,
-            1000,
-        )
+        self.check_keys()?;
+        Ok(())
     }
 }
 

@@ -14,6 +14,7 @@
 
 use serde::Deserialize;
 
+use crate::section::config_section;
 use crate::{check, ConfigError};
 
 /// The mechanism of the platform.
@@ -63,48 +64,31 @@ impl Mechanism {
     }
 }
 
+config_section! {
 /// `[platform]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PlatformParams {
+pub struct PlatformParams in "platform" |s| {
     /// The mechanism (every one is implemented by the IK stage).
-    pub mechanism: Mechanism,
+    mechanism: Mechanism = Mechanism::Rps3;
     /// Base joints A_i in the base frame, m.
-    pub base_joints_m: Vec<[f64; 3]>,
+    base_joints_m: Vec<[f64; 3]> = vec![[-1.0, 0.0, 0.0], [0.5, 0.6, 0.0], [0.5, -0.6, 0.0]];
     /// Platform joints B_i in the platform frame at the neutral pose, m.
-    pub platform_joints_m: Vec<[f64; 3]>,
+    platform_joints_m: Vec<[f64; 3]> = vec![[-1.0, 0.0, 0.0], [0.5, 0.6, 0.0], [0.5, -0.6, 0.0]];
     /// rps3 only: the revolute joint axis u_i at A_i (normalised on use).
-    pub revolute_axes: Vec<[f64; 3]>,
+    revolute_axes: Vec<[f64; 3]> = vec![[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
     /// Leg length when the stroke is zero (prismatic legs), m, per leg.
-    pub leg_length_at_zero_stroke_m: Vec<f64>,
+    leg_length_at_zero_stroke_m: Vec<f64> = vec![0.425, 0.425, 0.425];
     /// psu3 only: the fixed link length, m.
-    pub link_length_m: f64,
+    link_length_m: f64 = 0.35, above(0.0, 10.0);
     /// psu3/spu3/spu4: the central passive joint in the platform frame, m.
-    pub passive_centre_m: [f64; 3],
+    passive_centre_m: [f64; 3] = [0.0, 0.0, -0.13];
     /// Stroke at the retracted end, m.
-    pub stroke_min_m: f64,
+    stroke_min_m: f64 = 0.0, in_range(0.0, 5.0);
     /// Stroke at the extended end, m.
-    pub stroke_max_m: f64,
+    stroke_max_m: f64 = 0.35, above(s.stroke_min_m, 5.0);
     /// Height of the platform frame's origin above the base frame's origin at the
     /// neutral pose (heave = 0), m.
-    pub neutral_height_m: f64,
+    neutral_height_m: f64 = 0.6, above(0.0, 10.0);
 }
-
-impl Default for PlatformParams {
-    fn default() -> Self {
-        Self {
-            mechanism: Mechanism::Rps3,
-            base_joints_m: vec![[-1.0, 0.0, 0.0], [0.5, 0.6, 0.0], [0.5, -0.6, 0.0]],
-            platform_joints_m: vec![[-1.0, 0.0, 0.0], [0.5, 0.6, 0.0], [0.5, -0.6, 0.0]],
-            revolute_axes: vec![[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
-            leg_length_at_zero_stroke_m: vec![0.425, 0.425, 0.425],
-            link_length_m: 0.35,
-            passive_centre_m: [0.0, 0.0, -0.13],
-            stroke_min_m: 0.0,
-            stroke_max_m: 0.35,
-            neutral_height_m: 0.6,
-        }
-    }
 }
 
 impl PlatformParams {
@@ -120,6 +104,7 @@ impl PlatformParams {
 
     /// Check every value and that the vectors fit the mechanism.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.check_keys()?;
         let n = self.actuator_count();
         let mechanism = self.mechanism.as_str();
         let per_mechanism = |key: &str, len: usize| {
@@ -175,20 +160,6 @@ impl PlatformParams {
                 10.0,
             )?;
         }
-        check::in_range("platform.stroke_min_m", self.stroke_min_m, 0.0, 5.0)?;
-        check::above(
-            "platform.stroke_max_m",
-            self.stroke_max_m,
-            self.stroke_min_m,
-            5.0,
-        )?;
-        check::above(
-            "platform.neutral_height_m",
-            self.neutral_height_m,
-            0.0,
-            10.0,
-        )?;
-        check::above("platform.link_length_m", self.link_length_m, 0.0, 10.0)?;
         check::all_finite("platform.passive_centre_m", &self.passive_centre_m)
     }
 }

@@ -8,7 +8,8 @@
 
 use serde::Deserialize;
 
-use crate::{check, ConfigError};
+use crate::section::config_section;
+use crate::ConfigError;
 
 /// Which time the simulator divides stroke differences by to get speed and acceleration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -22,217 +23,92 @@ pub enum JudgeTimeBase {
     Nominal,
 }
 
+config_section! {
 /// `[plc_sim]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PlcSimParams {
+pub struct PlcSimParams in "plc_sim" |s| {
     /// Time constant of each simulated actuator's first-order lag behind its setpoint, s.
-    pub actuator_time_constant_s: f64,
+    actuator_time_constant_s: f64 = 0.02, above(0.0, 10.0);
     /// Speed limit of the simulated actuators and of the setpoint stream, m/s.
-    pub max_speed_m_s: f64,
+    max_speed_m_s: f64 = 1.0, above(0.0, 10.0);
     /// Acceleration limit of the simulated actuators and of the setpoint stream, m/s².
-    pub max_acceleration_m_s2: f64,
+    max_acceleration_m_s2: f64 = 19.6, above(0.0, 10_000.0);
     /// Speed at which the PLC drives to the middle by itself (mode park, comm timeout), m/s.
-    pub parking_speed_m_s: f64,
+    parking_speed_m_s: f64 = 0.05, above(0.0, s.max_speed_m_s);
     /// Every actuator within this distance of the middle: the state becomes parked, m.
-    pub parked_tolerance_m: f64,
+    parked_tolerance_m: f64 = 0.0001, above(0.0, 0.01);
     /// Without a valid datagram for this long while active, the PLC parks by itself, ms.
-    pub comm_timeout_ms: u32,
+    comm_timeout_ms: u32 = 100, int(2, 60_000);
     /// Period of the status datagrams, ms (sent only after the first datagram arrived).
-    pub status_period_ms: u32,
+    status_period_ms: u32 = 10, int(1, 10_000);
     /// Relative margin on the speed and acceleration limits before a violation is
     /// counted (on top of the exact 0.01 mm quantisation allowance), e.g. 0.01 = 1 %.
-    pub limit_tolerance_ratio: f64,
+    limit_tolerance_ratio: f64 = 0.01, in_range(0.0, 1.0);
     /// A switch to mode active with a setpoint farther than this from the actual stroke
     /// is a jump (a violation), m.
-    pub mode_change_tolerance_m: f64,
+    mode_change_tolerance_m: f64 = 0.001, in_range(0.0, 0.35);
     /// Datagram intervals per half-window of the acceleration estimate (the second
     /// difference over 2 × this many intervals), so that the 0.01 mm quantisation does
     /// not swamp it: at 1 ms and 5 intervals its error is at most 0.8 m/s².
-    pub acceleration_window_datagrams: u32,
+    acceleration_window_datagrams: u32 = 5, int(1, 100);
     /// The time base of the speed and acceleration checks.
-    pub time_base: JudgeTimeBase,
+    time_base: JudgeTimeBase = JudgeTimeBase::Origin;
     /// The judge's tilt limit on the strokes of active setpoints, degrees (rps3 rigs).
-    pub max_tilt_deg: f64,
+    max_tilt_deg: f64 = 7.0, above(0.0, 45.0);
     /// The judge's roll- and pitch-rate limit on active setpoints, °/s (rps3 rigs).
-    pub max_tilt_rate_deg_s: f64,
+    max_tilt_rate_deg_s: f64 = 30.0, above(0.0, 360.0);
     /// Test event: the PLC's own e-stop button is pressed this long after plc-sim
     /// started, s (negative: never). Only the host's reset datagram releases it.
-    pub estop_at_s: f64,
+    estop_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
     /// Test event: a drive fault (state fault, fault bit 16) this long after plc-sim
     /// started, s (negative: never). Only the host's reset datagram clears it.
-    pub drive_fault_at_s: f64,
+    drive_fault_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
     /// Link impairments for fault-injection tests (`[plc_sim.impairments]`); off by default.
-    pub impairments: ImpairmentParams,
+    impairments: ImpairmentParams = ImpairmentParams::default();
+}
 }
 
+config_section! {
 /// `[plc_sim.impairments]`: what the simulated link does to datagrams, for tests. Every
 /// impairment acts only inside the window that opens `from_s` after the first datagram
 /// arrived and lasts `duration_s`; with `duration_s = 0` (the default) the link is perfect.
 /// The random choices come from a generator seeded with `seed`, so a run is repeatable
 /// for the same arrival order.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ImpairmentParams {
+pub struct ImpairmentParams in "plc_sim.impairments" |s| {
     /// Start of the window after the first datagram, s.
-    pub from_s: f64,
+    from_s: f64 = 0.0, in_range(0.0, 86_400.0);
     /// Length of the window, s (0 = no impairment at all).
-    pub duration_s: f64,
+    duration_s: f64 = 0.0, in_range(0.0, 86_400.0);
     /// Share of incoming datagrams lost, 0..=1 (1 = the PLC is unreachable).
-    pub loss_ratio: f64,
+    loss_ratio: f64 = 0.0, in_range(0.0, 1.0);
     /// Share of incoming datagrams with one bit flipped, 0..=1.
-    pub corrupt_ratio: f64,
+    corrupt_ratio: f64 = 0.0, in_range(0.0, 1.0);
     /// Share of incoming datagrams delivered twice, 0..=1.
-    pub duplicate_ratio: f64,
+    duplicate_ratio: f64 = 0.0, in_range(0.0, 1.0);
     /// Share of incoming datagrams held back and delivered after the next one, 0..=1.
-    pub reorder_ratio: f64,
+    reorder_ratio: f64 = 0.0, in_range(0.0, 1.0);
     /// Every incoming datagram is delivered this much later, ms.
-    pub delay_ms: u32,
+    delay_ms: u32 = 0, int(0, 200);
     /// Share of the outgoing status datagrams lost, 0..=1.
-    pub status_loss_ratio: f64,
+    status_loss_ratio: f64 = 0.0, in_range(0.0, 1.0);
     /// A malformed status datagram (wrong length, magic, version or CRC, in turn) is sent
     /// to the host this often, ms (0 = never).
-    pub garbage_status_period_ms: u32,
+    garbage_status_period_ms: u32 = 0, int(0, 10_000);
     /// Seed of the random choices.
-    pub seed: u64,
+    seed: u64 = 1;
 }
-
-impl Default for ImpairmentParams {
-    fn default() -> Self {
-        Self {
-            from_s: 0.0,
-            duration_s: 0.0,
-            loss_ratio: 0.0,
-            corrupt_ratio: 0.0,
-            duplicate_ratio: 0.0,
-            reorder_ratio: 0.0,
-            delay_ms: 0,
-            status_loss_ratio: 0.0,
-            garbage_status_period_ms: 0,
-            seed: 1,
-        }
-    }
 }
 
 impl ImpairmentParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let key = |name: &str| format!("plc_sim.impairments.{name}");
-        check::in_range(&key("from_s"), self.from_s, 0.0, 86_400.0)?;
-        check::in_range(&key("duration_s"), self.duration_s, 0.0, 86_400.0)?;
-        for (name, ratio) in [
-            ("loss_ratio", self.loss_ratio),
-            ("corrupt_ratio", self.corrupt_ratio),
-            ("duplicate_ratio", self.duplicate_ratio),
-            ("reorder_ratio", self.reorder_ratio),
-            ("status_loss_ratio", self.status_loss_ratio),
-        ] {
-            check::in_range(&key(name), ratio, 0.0, 1.0)?;
-        }
-        check::int_in_range(&key("delay_ms"), i64::from(self.delay_ms), 0, 200)?;
-        check::int_in_range(
-            &key("garbage_status_period_ms"),
-            i64::from(self.garbage_status_period_ms),
-            0,
-            10_000,
-        )
-    }
-}
-
-impl Default for PlcSimParams {
-    fn default() -> Self {
-        Self {
-            actuator_time_constant_s: 0.02,
-            max_speed_m_s: 1.0,
-            max_acceleration_m_s2: 19.6,
-            parking_speed_m_s: 0.05,
-            parked_tolerance_m: 0.0001,
-            max_tilt_deg: 7.0,
-            max_tilt_rate_deg_s: 30.0,
-            estop_at_s: -1.0,
-            drive_fault_at_s: -1.0,
-            comm_timeout_ms: 100,
-            status_period_ms: 10,
-            limit_tolerance_ratio: 0.01,
-            mode_change_tolerance_m: 0.001,
-            acceleration_window_datagrams: 5,
-            time_base: JudgeTimeBase::Origin,
-            impairments: ImpairmentParams::default(),
-        }
+        self.check_keys()
     }
 }
 
 impl PlcSimParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::above("plc_sim.max_tilt_deg", self.max_tilt_deg, 0.0, 45.0)?;
-        check::above(
-            "plc_sim.max_tilt_rate_deg_s",
-            self.max_tilt_rate_deg_s,
-            0.0,
-            360.0,
-        )?;
-        for (key, value) in [
-            ("plc_sim.estop_at_s", self.estop_at_s),
-            ("plc_sim.drive_fault_at_s", self.drive_fault_at_s),
-        ] {
-            check::in_range(key, value, -1.0, 86_400.0)?;
-        }
-        check::above(
-            "plc_sim.actuator_time_constant_s",
-            self.actuator_time_constant_s,
-            0.0,
-            10.0,
-        )?;
-        check::above("plc_sim.max_speed_m_s", self.max_speed_m_s, 0.0, 10.0)?;
-        check::above(
-            "plc_sim.max_acceleration_m_s2",
-            self.max_acceleration_m_s2,
-            0.0,
-            10_000.0,
-        )?;
-        check::above(
-            "plc_sim.parking_speed_m_s",
-            self.parking_speed_m_s,
-            0.0,
-            self.max_speed_m_s,
-        )?;
-        check::above(
-            "plc_sim.parked_tolerance_m",
-            self.parked_tolerance_m,
-            0.0,
-            0.01,
-        )?;
-        check::int_in_range(
-            "plc_sim.comm_timeout_ms",
-            i64::from(self.comm_timeout_ms),
-            2,
-            60_000,
-        )?;
-        check::int_in_range(
-            "plc_sim.status_period_ms",
-            i64::from(self.status_period_ms),
-            1,
-            10_000,
-        )?;
-        check::in_range(
-            "plc_sim.limit_tolerance_ratio",
-            self.limit_tolerance_ratio,
-            0.0,
-            1.0,
-        )?;
-        check::in_range(
-            "plc_sim.mode_change_tolerance_m",
-            self.mode_change_tolerance_m,
-            0.0,
-            0.35,
-        )?;
-        check::int_in_range(
-            "plc_sim.acceleration_window_datagrams",
-            i64::from(self.acceleration_window_datagrams),
-            1,
-            100,
-        )?;
+        self.check_keys()?;
         self.impairments.validate()
     }
 }

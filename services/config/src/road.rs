@@ -9,7 +9,8 @@
 
 use serde::Deserialize;
 
-use crate::{check, ConfigError};
+use crate::section::config_section;
+use crate::ConfigError;
 
 /// The ISO 8608 class of the random profile, or none (a flat road).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -47,76 +48,50 @@ pub enum ObstacleTracks {
     Right,
 }
 
+config_section! {
 /// `[road.obstacle]`: one sinusoidal bump, eq. 3.20 in space:
 /// `h = (h0/2)(1 − cos(2π(x − x0)/l_r))` for x0 ≤ x ≤ x0 + l_r, 0 elsewhere.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObstacleParams {
+pub struct ObstacleParams in "road.obstacle" |s| {
     /// Whether the obstacle is there at all.
-    pub enabled: bool,
+    enabled: bool = false;
     /// Peak height h0, m (negative: a pothole).
-    pub height_m: f64,
+    height_m: f64 = 0.05, in_range(-0.5, 0.5);
     /// Length l_r along the road, m.
-    pub length_m: f64,
+    length_m: f64 = 1.0, above(0.0, 1000.0);
     /// Distance x0 from the start at which it begins, m.
-    pub start_distance_m: f64,
+    start_distance_m: f64 = 50.0, in_range(0.0, 1.0e7);
     /// The tracks it lies across.
-    pub tracks: ObstacleTracks,
+    tracks: ObstacleTracks = ObstacleTracks::Both;
+}
 }
 
-impl Default for ObstacleParams {
-    fn default() -> Self {
-        Self {
-            enabled: false,
-            height_m: 0.05,
-            length_m: 1.0,
-            start_distance_m: 50.0,
-            tracks: ObstacleTracks::Both,
-        }
-    }
-}
-
+config_section! {
 /// `[road]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RoadParams {
+pub struct RoadParams in "road" |s| {
     /// The ISO 8608 class of the random profile, "none" or "A" … "H".
-    pub class: RoadClassName,
+    class: RoadClassName = RoadClassName::B;
     /// Seed of the random profile: the same seed gives the same road, bit for bit.
-    pub seed: u64,
+    seed: u64 = 1;
     /// Correlation coefficient of the right track with the left, 0 (independent, as
     /// docs/models.md §3) to 1 (identical: no road-induced roll). The same at every
     /// wavelength: a simplification of real roads, whose coherence falls with frequency.
-    pub track_correlation: f64,
+    track_correlation: f64 = 0.0, in_range(0.0, 1.0);
     /// The random profile rises from 0 to its full height over this distance from the
     /// start (a smooth ramp), so that the vehicle starts at rest on level ground, m.
-    pub fade_in_m: f64,
+    fade_in_m: f64 = 20.0, in_range(0.0, 10_000.0);
     /// A recorded profile to play back in place of the random one: a CSV with the columns
     /// `x_m, z_left_m, z_right_m` (a leading `t_s` column, as road-report writes, is
     /// allowed) at uniform spacing; "" for none. Needs `class = "none"`.
-    pub profile_csv: String,
+    profile_csv: String = String::new();
     /// The obstacle.
-    pub obstacle: ObstacleParams,
+    obstacle: ObstacleParams = ObstacleParams::default();
 }
-
-impl Default for RoadParams {
-    fn default() -> Self {
-        Self {
-            class: RoadClassName::B,
-            seed: 1,
-            track_correlation: 0.0,
-            fade_in_m: 20.0,
-            profile_csv: String::new(),
-            obstacle: ObstacleParams::default(),
-        }
-    }
 }
 
 impl RoadParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::in_range("road.track_correlation", self.track_correlation, 0.0, 1.0)?;
-        check::in_range("road.fade_in_m", self.fade_in_m, 0.0, 10_000.0)?;
+        self.check_keys()?;
         if !self.profile_csv.is_empty() && self.class != RoadClassName::None {
             return Err(ConfigError::invalid(
                 "road.class",
@@ -124,15 +99,7 @@ impl RoadParams {
                 "\"none\" when road.profile_csv names a file (one source of profile at a time)",
             ));
         }
-        let obstacle = &self.obstacle;
-        check::in_range("road.obstacle.height_m", obstacle.height_m, -0.5, 0.5)?;
-        check::above("road.obstacle.length_m", obstacle.length_m, 0.0, 1000.0)?;
-        check::in_range(
-            "road.obstacle.start_distance_m",
-            obstacle.start_distance_m,
-            0.0,
-            1.0e7,
-        )
+        self.obstacle.check_keys()
     }
 }
 

@@ -9,123 +9,126 @@
 
 use serde::Deserialize;
 
+use crate::section::config_section;
 use crate::{check, ConfigError};
 
 // Gravity for the consistency checks (docs/models.md §0): the one constant of shared-types.
 use shared_types::GRAVITY_M_S2;
 
+config_section! {
 /// `[vehicle]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct VehicleParams {
+pub struct VehicleParams in "vehicle" |s| {
     /// Which vehicle core runs: `"two-track"` (the 14-DOF model of docs/models.md §4.4, the
     /// default) or `"single-track"` (the nonlinear single track with load-transfer roll and
     /// pitch). Both share every key of `[vehicle]`; the two-track adds `[vehicle.two_track]`
     /// and takes its roll and pitch from the springs, so it ignores `roll_stiffness_nm_rad`,
     /// `roll_damping_nms_rad`, `pitch_stiffness_nm_rad` and `pitch_damping_nms_rad`.
-    pub model: VehicleModelKind,
+    model: VehicleModelKind = VehicleModelKind::TwoTrack;
     /// Total vehicle mass, kg (docs/models.md §4.2 m_v).
-    pub mass_kg: f64,
+    mass_kg: f64 = 1300.0, in_range(100.0, 10_000.0);
     /// Sprung (body) mass that rolls and pitches, kg; the rest is the unsprung mass of
     /// wheels, brakes and axles (≈ 4 × 35 kg).
-    pub sprung_mass_kg: f64,
+    sprung_mass_kg: f64 = 1160.0, above(0.0, s.mass_kg);
     /// Yaw inertia of the whole vehicle about the vertical axis through the CG, kg·m².
     /// 1850 ≈ 0.97·m·l_f·l_r, within the usual 0.9–1.1 band of compact cars.
-    pub yaw_inertia_kg_m2: f64,
+    yaw_inertia_kg_m2: f64 = 1850.0, in_range(10.0, 1.0e5);
     /// Roll inertia of the sprung mass about the roll axis, kg·m².
-    pub roll_inertia_kg_m2: f64,
+    roll_inertia_kg_m2: f64 = 450.0, in_range(1.0, 1.0e5);
     /// Pitch inertia of the sprung mass about the pitch axis, kg·m².
-    pub pitch_inertia_kg_m2: f64,
+    pitch_inertia_kg_m2: f64 = 1700.0, in_range(1.0, 1.0e5);
     /// Distance from the CG to the front axle, m (docs/models.md §4.2 l_v).
-    pub cg_to_front_axle_m: f64,
+    cg_to_front_axle_m: f64 = 1.11, in_range(0.1, 5.0);
     /// Distance from the CG to the rear axle, m (docs/models.md §4.2 l_h).
-    pub cg_to_rear_axle_m: f64,
+    cg_to_rear_axle_m: f64 = 1.23, in_range(0.1, 5.0);
     /// Height of the CG above the road, m; sets the longitudinal load transfer.
-    pub cg_height_m: f64,
+    cg_height_m: f64 = 0.55, in_range(0.0, 2.0);
     /// Height of the roll axis under the CG above the road, m (at most `cg_height_m`).
-    pub roll_centre_height_m: f64,
+    roll_centre_height_m: f64 = 0.1, in_range(0.0, s.cg_height_m);
     /// Height of the pitch centre above the road, m (at most `cg_height_m`); it lumps the
     /// anti-dive/anti-squat geometry: the higher, the less the body pitches.
-    pub pitch_centre_height_m: f64,
+    pitch_centre_height_m: f64 = 0.2, in_range(0.0, s.cg_height_m);
     /// Roll stiffness of the suspension (springs and anti-roll bars), N·m/rad: 45 kN·m/rad
     /// from 20 kN/m wheel rates on a 1.5 m track plus 25 kN·m/rad of anti-roll bars.
-    pub roll_stiffness_nm_rad: f64,
+    roll_stiffness_nm_rad: f64 = 70000.0, above(s.roll_gravity_nm_rad(), 1.0e7);
     /// Roll damping, N·m·s/rad (damping ratio ≈ 0.4 with the defaults).
-    pub roll_damping_nms_rad: f64,
+    roll_damping_nms_rad: f64 = 4300.0, in_range(0.0, 1.0e6);
     /// Pitch stiffness of the suspension, N·m/rad: 2·20 kN/m·(l_f² + l_r²).
-    pub pitch_stiffness_nm_rad: f64,
+    pitch_stiffness_nm_rad: f64 = 110000.0, above(s.pitch_gravity_nm_rad(), 1.0e7);
     /// Pitch damping, N·m·s/rad (damping ratio ≈ 0.4 with the defaults).
-    pub pitch_damping_nms_rad: f64,
+    pitch_damping_nms_rad: f64 = 11000.0, in_range(0.0, 1.0e6);
     /// Rolling radius of the tyres, m (195/65 R15).
-    pub wheel_radius_m: f64,
+    wheel_radius_m: f64 = 0.31, in_range(0.1, 1.5);
     /// Spin inertia of the front axle (two wheels, discs, drive shafts), kg·m². The engine
     /// is not coupled in: its reflected inertia is not modelled.
-    pub front_axle_spin_inertia_kg_m2: f64,
+    front_axle_spin_inertia_kg_m2: f64 = 2.0, in_range(0.01, 100.0);
     /// Spin inertia of the rear axle (two wheels, discs), kg·m².
-    pub rear_axle_spin_inertia_kg_m2: f64,
+    rear_axle_spin_inertia_kg_m2: f64 = 1.8, in_range(0.01, 100.0);
     /// Magic Formula stiffness factor B of the front axle on slip angle, 1/rad. Below the
     /// tyre's 10 on purpose: the single track has neither lateral load transfer nor tyre
     /// load sensitivity, where a real front-drive car's understeer comes from, so a softer
     /// front axle lumps it in (understeer gradient ≈ 1.3e-3 rad/(m/s²)). The two-track
     /// model uses the same B: its linear understeer gradient at the static loads is then
     /// 1.38e-3 rad/(m/s²), to which its load transfer adds at large lateral acceleration.
-    pub tyre_lateral_b_front: f64,
+    tyre_lateral_b_front: f64 = 8.0, in_range(0.1, 100.0);
     /// Magic Formula stiffness factor B of the rear axle on slip angle, 1/rad.
-    pub tyre_lateral_b_rear: f64,
+    tyre_lateral_b_rear: f64 = 10.0, in_range(0.1, 100.0);
     /// Magic Formula stiffness factor B on slip ratio (both axles).
-    pub tyre_longitudinal_b: f64,
+    tyre_longitudinal_b: f64 = 10.0, in_range(0.1, 100.0);
     /// Magic Formula shape factor C.
-    pub tyre_c: f64,
+    // C < 2 keeps C·atan(·) < π: the force never changes sign at large slip.
+    tyre_c: f64 = 1.9, in_range(0.5, 1.99);
     /// Magic Formula peak factor D (friction-normalised).
-    pub tyre_d: f64,
+    tyre_d: f64 = 1.0, in_range(0.1, 2.0);
     /// Magic Formula curvature factor E.
-    pub tyre_e: f64,
+    // E ≤ 1 keeps the Magic Formula argument increasing with slip.
+    tyre_e: f64 = 0.97, in_range(-5.0, 1.0);
     /// Road friction coefficient μ (1 = dry asphalt).
-    pub road_friction_coefficient: f64,
+    road_friction_coefficient: f64 = 1.0, in_range(0.05, 1.5);
     /// Maximum engine torque, N·m (below the power limit).
-    pub engine_max_torque_nm: f64,
+    engine_max_torque_nm: f64 = 150.0, in_range(0.0, 5000.0);
     /// Maximum engine power, W.
-    pub engine_max_power_w: f64,
+    engine_max_power_w: f64 = 75000.0, in_range(0.0, 1.0e6);
     /// Overall ratio engine to wheels of the one gear modelled (≈ the Golf's 2nd gear times
     /// final drive). Above the speed where the torque limit meets the power limit the model
     /// assumes ideal gear changes that hold the engine at its power limit: no shifts, no
     /// rev limiter.
-    pub drivetrain_ratio: f64,
+    drivetrain_ratio: f64 = 9.0, in_range(0.5, 50.0);
     /// Drivetrain efficiency engine to wheels, 0–1.
-    pub drivetrain_efficiency: f64,
+    drivetrain_efficiency: f64 = 0.9, above(0.0, 1.0);
     /// Total brake torque of all four wheels at `brake_ratio` 1, N·m. 3750 N·m demand
     /// 0.95 g on 1300 kg with 0.31 m wheels: close to 1 g, yet below the tyre peak on both
     /// axles with the default front share, so that no wheel locks on a dry road.
-    pub brake_max_torque_nm: f64,
+    brake_max_torque_nm: f64 = 3750.0, in_range(0.0, 50_000.0);
     /// Share of the brake torque on the front axle, 0–1 (the ideal share at 0.95 g is
     /// (l_r + 0.95·h)/L ≈ 0.75).
-    pub brake_front_share: f64,
+    brake_front_share: f64 = 0.75, in_range(0.0, 1.0);
     /// Drag coefficient times frontal area c_w·A, m².
-    pub drag_area_m2: f64,
+    drag_area_m2: f64 = 0.65, in_range(0.0, 10.0);
     /// Air density, kg/m³.
-    pub air_density_kg_m3: f64,
+    air_density_kg_m3: f64 = 1.2, in_range(0.0, 2.0);
     /// Rolling resistance coefficient f_r (force / normal load).
-    pub rolling_resistance_coefficient: f64,
+    rolling_resistance_coefficient: f64 = 0.012, in_range(0.0, 0.1);
     /// Steering ratio: steering-wheel angle / front road-wheel angle.
-    pub steering_ratio: f64,
+    steering_ratio: f64 = 16.0, in_range(1.0, 50.0);
     /// Largest front road-wheel angle (the rack's end stop), degrees.
-    pub front_steer_limit_deg: f64,
+    front_steer_limit_deg: f64 = 35.0, above(0.0, 60.0);
     /// Time constant of the first-order low-pass on the held 20 ms driver input, s
     /// (0 = no smoothing).
-    pub input_time_constant_s: f64,
+    input_time_constant_s: f64 = 0.03, in_range(0.0, 1.0);
     /// Speed floor of the slip denominators, m/s: below it slip ratio and slip angle are
     /// taken relative to this speed, which turns the tyre into a stiff damper at standstill
     /// instead of a singularity.
-    pub slip_speed_floor_m_s: f64,
+    slip_speed_floor_m_s: f64 = 0.5, in_range(0.05, 5.0);
     /// Integration sub-steps per tick.
-    pub integration_substeps: u32,
+    integration_substeps: u32 = 2, int(1, 100);
     /// Forward speed at start and after a reset, m/s (wheels rolling freely).
-    pub initial_speed_m_s: f64,
+    initial_speed_m_s: f64 = 0.0, in_range(0.0, 100.0);
     /// Position of the driver's head relative to the CG in the body frame (x fwd, y left,
     /// z up), m: behind the CG, left seat, 0.6 m above the CG.
-    pub head_position_m: [f64; 3],
+    head_position_m: [f64; 3] = [-0.2, 0.37, 0.6];
     /// `[vehicle.two_track]`: the keys only the two-track model uses.
-    pub two_track: TwoTrackParams,
+    two_track: TwoTrackParams = TwoTrackParams::default();
+}
 }
 
 /// `[vehicle] model`.
@@ -139,91 +142,59 @@ pub enum VehicleModelKind {
     SingleTrack,
 }
 
+config_section! {
 /// `[vehicle.two_track]`: suspension, track widths and tyre details of the 14-DOF model.
 ///
 /// The dissertation's 14-DOF model (eq. 3.71–3.78) prints no parameters; the springs come
 /// from docs/models.md §4.2 (Table 3.12) where they fit a Golf IV class car, the rest are
 /// documented choices (docs/vehicle-model.md). Rates are wheel rates (force at the wheel
 /// per wheel travel), per wheel.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TwoTrackParams {
+pub struct TwoTrackParams in "vehicle.two_track" |s| {
     /// Front track width, m (Golf IV: 1513 mm).
-    pub front_track_m: f64,
+    front_track_m: f64 = 1.513, in_range(0.5, 3.0);
     /// Rear track width, m (Golf IV: 1494 mm).
-    pub rear_track_m: f64,
+    rear_track_m: f64 = 1.494, in_range(0.5, 3.0);
     /// Unsprung mass of one front wheel (wheel, tyre, brake, upright, half the links), kg.
     /// With the two-track model, `vehicle.sprung_mass_kg` + 2·front + 2·rear must equal
     /// `vehicle.mass_kg` (±1 kg).
-    pub unsprung_mass_front_kg: f64,
+    unsprung_mass_front_kg: f64 = 37.5, above(1.0, 500.0);
     /// Unsprung mass of one rear wheel, kg.
-    pub unsprung_mass_rear_kg: f64,
+    unsprung_mass_rear_kg: f64 = 32.5, above(1.0, 500.0);
     /// Suspension spring wheel rate of one front wheel, N/m (docs/models.md §4.2 k_A = 17 000).
-    pub spring_rate_front_n_m: f64,
+    spring_rate_front_n_m: f64 = 17000.0, in_range(1000.0, 1.0e6);
     /// Suspension spring wheel rate of one rear wheel, N/m (docs/models.md §4.2 k_A = 17 000).
-    pub spring_rate_rear_n_m: f64,
+    spring_rate_rear_n_m: f64 = 17000.0, in_range(1000.0, 1.0e6);
     /// Damper wheel rate of one front wheel, N·s/m. Table 3.12's c_A = 5401 N·s/m would damp
     /// the body at ζ ≈ 1.1 (no production car); 1500 gives ζ ≈ 0.3, a usual comfort tune.
-    pub damper_rate_front_ns_m: f64,
+    damper_rate_front_ns_m: f64 = 1500.0, in_range(0.0, 1.0e5);
     /// Damper wheel rate of one rear wheel, N·s/m (ζ ≈ 0.33 on the lighter rear corner).
-    pub damper_rate_rear_ns_m: f64,
+    damper_rate_rear_ns_m: f64 = 1500.0, in_range(0.0, 1.0e5);
     /// Front anti-roll bar, N/m: the force on each wheel per metre of difference between
     /// the left and right suspension travel. The axle's roll stiffness is
     /// `(k_spring/2 + k_bar)·track²`: 19.5 kN·m/rad of springs plus 22.9 of bar at the front.
-    pub anti_roll_bar_front_n_m: f64,
+    anti_roll_bar_front_n_m: f64 = 10000.0, in_range(0.0, 1.0e6);
     /// Rear anti-roll bar, N/m (19.0 + 6.7 kN·m/rad at the rear: the front carries ~63 % of
     /// the roll stiffness, as front-drive compacts do, which adds understeer at large a_y).
-    pub anti_roll_bar_rear_n_m: f64,
+    anti_roll_bar_rear_n_m: f64 = 3000.0, in_range(0.0, 1.0e6);
     /// Vertical stiffness of one tyre, N/m (docs/models.md §4.1 k_R = 190 000, a 195/65 R15 at
     /// its rated pressure; Table 3.12's 85 000 is half of what such a tyre has).
-    pub tyre_vertical_stiffness_n_m: f64,
+    tyre_vertical_stiffness_n_m: f64 = 190000.0, in_range(1.0e4, 1.0e7);
     /// Load sensitivity of the tyre's friction: the peak factor is
     /// `D·(1 − sensitivity·(Fz/Fz0 − 1))`, so the cornering stiffness `B·C·D(Fz)·Fz` grows less
     /// than linearly with the load and lateral load transfer costs axle grip. 0 = none.
-    pub tyre_load_sensitivity: f64,
+    // Below 1 the peak factor stays positive up to twice the nominal load.
+    tyre_load_sensitivity: f64 = 0.1, in_range(0.0, 0.5);
     /// Nominal load Fz0 of the load sensitivity, N (≈ the static wheel load of the car).
-    pub tyre_nominal_load_n: f64,
+    tyre_nominal_load_n: f64 = 3200.0, in_range(100.0, 1.0e5);
 }
-
-impl Default for TwoTrackParams {
-    fn default() -> Self {
-        Self {
-            front_track_m: 1.513,
-            rear_track_m: 1.494,
-            unsprung_mass_front_kg: 37.5,
-            unsprung_mass_rear_kg: 32.5,
-            spring_rate_front_n_m: 17000.0,
-            spring_rate_rear_n_m: 17000.0,
-            damper_rate_front_ns_m: 1500.0,
-            damper_rate_rear_ns_m: 1500.0,
-            anti_roll_bar_front_n_m: 10000.0,
-            anti_roll_bar_rear_n_m: 3000.0,
-            tyre_vertical_stiffness_n_m: 190000.0,
-            tyre_load_sensitivity: 0.1,
-            tyre_nominal_load_n: 3200.0,
-        }
-    }
 }
 
 impl TwoTrackParams {
     /// Check every value; with `mass_balance` = Some((`mass_kg`, `sprung_mass_kg`)) of
     /// `[vehicle]` (when the two-track model runs) also that the masses add up.
     pub fn validate(&self, mass_balance: Option<(f64, f64)>) -> Result<(), ConfigError> {
-        let key = |name: &str| format!("vehicle.two_track.{name}");
-        check::in_range(&key("front_track_m"), self.front_track_m, 0.5, 3.0)?;
-        check::in_range(&key("rear_track_m"), self.rear_track_m, 0.5, 3.0)?;
-        check::above(
-            &key("unsprung_mass_front_kg"),
-            self.unsprung_mass_front_kg,
-            1.0,
-            500.0,
-        )?;
-        check::above(
-            &key("unsprung_mass_rear_kg"),
-            self.unsprung_mass_rear_kg,
-            1.0,
-            500.0,
-        )?;
+        self.check_keys()?;
+        let key = |name: &str| format!("{}.{name}", Self::SECTION);
         let wheels_kg = 2.0 * (self.unsprung_mass_front_kg + self.unsprung_mass_rear_kg);
         if let Some((mass_kg, sprung_mass_kg)) = mass_balance {
             let unsprung_kg = mass_kg - sprung_mass_kg;
@@ -238,111 +209,7 @@ impl TwoTrackParams {
                 ));
             }
         }
-        check::in_range(
-            &key("spring_rate_front_n_m"),
-            self.spring_rate_front_n_m,
-            1000.0,
-            1.0e6,
-        )?;
-        check::in_range(
-            &key("spring_rate_rear_n_m"),
-            self.spring_rate_rear_n_m,
-            1000.0,
-            1.0e6,
-        )?;
-        check::in_range(
-            &key("damper_rate_front_ns_m"),
-            self.damper_rate_front_ns_m,
-            0.0,
-            1.0e5,
-        )?;
-        check::in_range(
-            &key("damper_rate_rear_ns_m"),
-            self.damper_rate_rear_ns_m,
-            0.0,
-            1.0e5,
-        )?;
-        check::in_range(
-            &key("anti_roll_bar_front_n_m"),
-            self.anti_roll_bar_front_n_m,
-            0.0,
-            1.0e6,
-        )?;
-        check::in_range(
-            &key("anti_roll_bar_rear_n_m"),
-            self.anti_roll_bar_rear_n_m,
-            0.0,
-            1.0e6,
-        )?;
-        check::in_range(
-            &key("tyre_vertical_stiffness_n_m"),
-            self.tyre_vertical_stiffness_n_m,
-            1.0e4,
-            1.0e7,
-        )?;
-        // Below 1 the peak factor stays positive up to twice the nominal load.
-        check::in_range(
-            &key("tyre_load_sensitivity"),
-            self.tyre_load_sensitivity,
-            0.0,
-            0.5,
-        )?;
-        check::in_range(
-            &key("tyre_nominal_load_n"),
-            self.tyre_nominal_load_n,
-            100.0,
-            1.0e5,
-        )?;
         Ok(())
-    }
-}
-
-impl Default for VehicleParams {
-    fn default() -> Self {
-        Self {
-            model: VehicleModelKind::TwoTrack,
-            mass_kg: 1300.0,
-            sprung_mass_kg: 1160.0,
-            yaw_inertia_kg_m2: 1850.0,
-            roll_inertia_kg_m2: 450.0,
-            pitch_inertia_kg_m2: 1700.0,
-            cg_to_front_axle_m: 1.11,
-            cg_to_rear_axle_m: 1.23,
-            cg_height_m: 0.55,
-            roll_centre_height_m: 0.1,
-            pitch_centre_height_m: 0.2,
-            roll_stiffness_nm_rad: 70000.0,
-            roll_damping_nms_rad: 4300.0,
-            pitch_stiffness_nm_rad: 110000.0,
-            pitch_damping_nms_rad: 11000.0,
-            wheel_radius_m: 0.31,
-            front_axle_spin_inertia_kg_m2: 2.0,
-            rear_axle_spin_inertia_kg_m2: 1.8,
-            tyre_lateral_b_front: 8.0,
-            tyre_lateral_b_rear: 10.0,
-            tyre_longitudinal_b: 10.0,
-            tyre_c: 1.9,
-            tyre_d: 1.0,
-            tyre_e: 0.97,
-            road_friction_coefficient: 1.0,
-            engine_max_torque_nm: 150.0,
-            engine_max_power_w: 75000.0,
-            drivetrain_ratio: 9.0,
-            drivetrain_efficiency: 0.9,
-            brake_max_torque_nm: 3750.0,
-            brake_front_share: 0.75,
-            drag_area_m2: 0.65,
-            air_density_kg_m3: 1.2,
-            rolling_resistance_coefficient: 0.012,
-            steering_ratio: 16.0,
-            front_steer_limit_deg: 35.0,
-            input_time_constant_s: 0.03,
-            slip_speed_floor_m_s: 0.5,
-            integration_substeps: 2,
-            initial_speed_m_s: 0.0,
-            head_position_m: [-0.2, 0.37, 0.6],
-            two_track: TwoTrackParams::default(),
-        }
     }
 }
 
@@ -357,205 +224,20 @@ impl VehicleParams {
         self.front_steer_limit_deg.to_radians()
     }
 
+    /// The gravity moment of the sprung mass leaning over its roll axis, N·m/rad: the
+    /// body is statically stable only if the roll stiffness beats it.
+    pub fn roll_gravity_nm_rad(&self) -> f64 {
+        self.sprung_mass_kg * GRAVITY_M_S2 * (self.cg_height_m - self.roll_centre_height_m)
+    }
+
+    /// The same over the pitch axis, N·m/rad (the pitch stiffness must beat it).
+    pub fn pitch_gravity_nm_rad(&self) -> f64 {
+        self.sprung_mass_kg * GRAVITY_M_S2 * (self.cg_height_m - self.pitch_centre_height_m)
+    }
+
     /// Check every value and the consistency between them.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::in_range("vehicle.mass_kg", self.mass_kg, 100.0, 10_000.0)?;
-        check::above(
-            "vehicle.sprung_mass_kg",
-            self.sprung_mass_kg,
-            0.0,
-            self.mass_kg,
-        )?;
-        check::in_range(
-            "vehicle.yaw_inertia_kg_m2",
-            self.yaw_inertia_kg_m2,
-            10.0,
-            1.0e5,
-        )?;
-        check::in_range(
-            "vehicle.roll_inertia_kg_m2",
-            self.roll_inertia_kg_m2,
-            1.0,
-            1.0e5,
-        )?;
-        check::in_range(
-            "vehicle.pitch_inertia_kg_m2",
-            self.pitch_inertia_kg_m2,
-            1.0,
-            1.0e5,
-        )?;
-        check::in_range(
-            "vehicle.cg_to_front_axle_m",
-            self.cg_to_front_axle_m,
-            0.1,
-            5.0,
-        )?;
-        check::in_range(
-            "vehicle.cg_to_rear_axle_m",
-            self.cg_to_rear_axle_m,
-            0.1,
-            5.0,
-        )?;
-        check::in_range("vehicle.cg_height_m", self.cg_height_m, 0.0, 2.0)?;
-        check::in_range(
-            "vehicle.roll_centre_height_m",
-            self.roll_centre_height_m,
-            0.0,
-            self.cg_height_m,
-        )?;
-        check::in_range(
-            "vehicle.pitch_centre_height_m",
-            self.pitch_centre_height_m,
-            0.0,
-            self.cg_height_m,
-        )?;
-        // The body is statically stable only if the spring beats the gravity moment of the
-        // sprung mass leaning over its roll (pitch) axis.
-        let roll_gravity_nm_rad =
-            self.sprung_mass_kg * GRAVITY_M_S2 * (self.cg_height_m - self.roll_centre_height_m);
-        check::above(
-            "vehicle.roll_stiffness_nm_rad",
-            self.roll_stiffness_nm_rad,
-            roll_gravity_nm_rad,
-            1.0e7,
-        )?;
-        check::in_range(
-            "vehicle.roll_damping_nms_rad",
-            self.roll_damping_nms_rad,
-            0.0,
-            1.0e6,
-        )?;
-        let pitch_gravity_nm_rad =
-            self.sprung_mass_kg * GRAVITY_M_S2 * (self.cg_height_m - self.pitch_centre_height_m);
-        check::above(
-            "vehicle.pitch_stiffness_nm_rad",
-            self.pitch_stiffness_nm_rad,
-            pitch_gravity_nm_rad,
-            1.0e7,
-        )?;
-        check::in_range(
-            "vehicle.pitch_damping_nms_rad",
-            self.pitch_damping_nms_rad,
-            0.0,
-            1.0e6,
-        )?;
-        check::in_range("vehicle.wheel_radius_m", self.wheel_radius_m, 0.1, 1.5)?;
-        check::in_range(
-            "vehicle.front_axle_spin_inertia_kg_m2",
-            self.front_axle_spin_inertia_kg_m2,
-            0.01,
-            100.0,
-        )?;
-        check::in_range(
-            "vehicle.rear_axle_spin_inertia_kg_m2",
-            self.rear_axle_spin_inertia_kg_m2,
-            0.01,
-            100.0,
-        )?;
-        check::in_range(
-            "vehicle.tyre_lateral_b_front",
-            self.tyre_lateral_b_front,
-            0.1,
-            100.0,
-        )?;
-        check::in_range(
-            "vehicle.tyre_lateral_b_rear",
-            self.tyre_lateral_b_rear,
-            0.1,
-            100.0,
-        )?;
-        check::in_range(
-            "vehicle.tyre_longitudinal_b",
-            self.tyre_longitudinal_b,
-            0.1,
-            100.0,
-        )?;
-        // C < 2 keeps C·atan(·) < π: the force never changes sign at large slip.
-        check::in_range("vehicle.tyre_c", self.tyre_c, 0.5, 1.99)?;
-        check::in_range("vehicle.tyre_d", self.tyre_d, 0.1, 2.0)?;
-        // E ≤ 1 keeps the Magic Formula argument increasing with slip.
-        check::in_range("vehicle.tyre_e", self.tyre_e, -5.0, 1.0)?;
-        check::in_range(
-            "vehicle.road_friction_coefficient",
-            self.road_friction_coefficient,
-            0.05,
-            1.5,
-        )?;
-        check::in_range(
-            "vehicle.engine_max_torque_nm",
-            self.engine_max_torque_nm,
-            0.0,
-            5000.0,
-        )?;
-        check::in_range(
-            "vehicle.engine_max_power_w",
-            self.engine_max_power_w,
-            0.0,
-            1.0e6,
-        )?;
-        check::in_range("vehicle.drivetrain_ratio", self.drivetrain_ratio, 0.5, 50.0)?;
-        check::above(
-            "vehicle.drivetrain_efficiency",
-            self.drivetrain_efficiency,
-            0.0,
-            1.0,
-        )?;
-        check::in_range(
-            "vehicle.brake_max_torque_nm",
-            self.brake_max_torque_nm,
-            0.0,
-            50_000.0,
-        )?;
-        check::in_range(
-            "vehicle.brake_front_share",
-            self.brake_front_share,
-            0.0,
-            1.0,
-        )?;
-        check::in_range("vehicle.drag_area_m2", self.drag_area_m2, 0.0, 10.0)?;
-        check::in_range(
-            "vehicle.air_density_kg_m3",
-            self.air_density_kg_m3,
-            0.0,
-            2.0,
-        )?;
-        check::in_range(
-            "vehicle.rolling_resistance_coefficient",
-            self.rolling_resistance_coefficient,
-            0.0,
-            0.1,
-        )?;
-        check::in_range("vehicle.steering_ratio", self.steering_ratio, 1.0, 50.0)?;
-        check::above(
-            "vehicle.front_steer_limit_deg",
-            self.front_steer_limit_deg,
-            0.0,
-            60.0,
-        )?;
-        check::in_range(
-            "vehicle.input_time_constant_s",
-            self.input_time_constant_s,
-            0.0,
-            1.0,
-        )?;
-        check::in_range(
-            "vehicle.slip_speed_floor_m_s",
-            self.slip_speed_floor_m_s,
-            0.05,
-            5.0,
-        )?;
-        check::int_in_range(
-            "vehicle.integration_substeps",
-            i64::from(self.integration_substeps),
-            1,
-            100,
-        )?;
-        check::in_range(
-            "vehicle.initial_speed_m_s",
-            self.initial_speed_m_s,
-            0.0,
-            100.0,
-        )?;
+        self.check_keys()?;
         check::all_finite("vehicle.head_position_m", &self.head_position_m)?;
         for (index, &coordinate_m) in self.head_position_m.iter().enumerate() {
             check::in_range(

@@ -221,7 +221,7 @@ fn steering_wheel_rate_and_angle_limits_hold_when_they_bind() {
     // asks for about 500° of wheel at once, so both limits bind. (Far lower rates, 50 °/s,
     // make any steering loop oscillate at speed: the limit is a driver's, not a fault's.)
     let params = InputParams {
-        scenario: "braking".into(),
+        scenario: efds_config::input::Scenario::Braking,
         steering_wheel_rate_limit_deg_s: 200.0,
         max_steering_wheel_angle_deg: 90.0,
         ..InputParams::default()
@@ -254,7 +254,7 @@ fn steering_wheel_rate_and_angle_limits_hold_when_they_bind() {
 
 fn braking_params(brake_ratio: f64) -> InputParams {
     InputParams {
-        scenario: "braking".into(),
+        scenario: efds_config::input::Scenario::Braking,
         braking_brake_ratio: brake_ratio,
         ..InputParams::default()
     }
@@ -467,9 +467,12 @@ fn csv_source_plays_back_through_the_core() {
 }
 
 #[test]
-fn scenario_names_are_the_implemented_scenarios() {
+fn every_config_scenario_is_implemented() {
+    let names: Vec<&str> = crate::ScenarioKind::ALL
+        .map(crate::ScenarioKind::name)
+        .to_vec();
     assert_eq!(
-        crate::scenario_names(),
+        names,
         [
             "double-lane-change",
             "braking",
@@ -478,21 +481,16 @@ fn scenario_names_are_the_implemented_scenarios() {
             "city"
         ]
     );
-    for name in crate::scenario_names() {
-        let kind = crate::ScenarioKind::from_name(name).expect("implemented");
-        assert_eq!(kind.name(), *name);
+    for scenario in crate::ScenarioKind::ALL {
         let params = InputParams {
-            scenario: (*name).into(),
+            scenario,
             ..InputParams::default()
         };
-        InputCore::new(&params, STEERING_RATIO, None).unwrap();
+        let core = InputCore::new(&params, STEERING_RATIO, None).unwrap();
+        drop(core);
     }
-    assert_eq!(
-        crate::ScenarioKind::ALL.len(),
-        crate::scenario_names().len()
-    );
     let params = InputParams {
-        scenario: "moose".into(),
+        vehicle_width_m: 9.0,
         ..InputParams::default()
     };
     assert!(matches!(

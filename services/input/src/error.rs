@@ -2,7 +2,7 @@
 
 use efds_config::ConfigError;
 
-/// An input core that could not be built: bad parameters, an unknown scenario, or a CSV
+/// An input core that could not be built: bad parameters or a CSV
 /// file that does not parse. CSV errors name the line (1-based, as an editor shows it), the
 /// column (1-based, and its name) and the value.
 #[derive(Debug, thiserror::Error)]
@@ -10,14 +10,6 @@ pub enum InputError {
     /// The `[input]` section is not valid.
     #[error(transparent)]
     Config(#[from] ConfigError),
-    /// The scenario name is not one of [`crate::scenario_names`].
-    #[error("unknown scenario {name:?}: expected one of {known}")]
-    UnknownScenario {
-        /// The name found.
-        name: String,
-        /// The known names, comma separated.
-        known: String,
-    },
     /// The vehicle's steering ratio is out of range.
     #[error("steering ratio {0} is not allowed: expected a finite number from 1 to 50")]
     SteeringRatio(f64),

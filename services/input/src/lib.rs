@@ -43,11 +43,6 @@ pub use scripted::{
 };
 pub use wheel::{WheelControls, WheelInput};
 
-/// The names of the scripted scenarios, as `input.scenario` accepts them.
-pub fn scenario_names() -> &'static [&'static str] {
-    efds_config::input::SCENARIO_NAMES
-}
-
 /// Where the driver input comes from.
 // One per process, built once and never moved in the loop: boxing would only add an
 // indirection to every step.

@@ -1,8 +1,8 @@
 //! Scripted manoeuvres: a scenario (what to do) driven by a driver model (how: pure
 //! pursuit on a reference path, PI on speed).
 //!
-//! A new scenario is a variant of [`ScenarioKind`] (with its config name in
-//! `efds_config::input::SCENARIO_NAMES`) and of the private `Scenario` state, and an arm in
+//! A new scenario is a variant of [`ScenarioKind`] (the config's `Scenario`, with its
+//! config name) and of the private `Scenario` state, and an arm in
 //! [`ScriptedDriver::step`]; the path follower, the steering wheel and the speed controller
 //! are shared.
 
@@ -27,59 +27,9 @@ const STOP_BRAKE_RATIO: f64 = 0.3;
 /// The city driver brakes to a stop once the stop line is this close ahead (or passed), m.
 const STOP_LINE_REACHED_M: f64 = 0.5;
 
-/// The scripted scenarios.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ScenarioKind {
-    /// ISO 3888-1 double lane change at the set speed, after a run-up, repeated.
-    DoubleLaneChange,
-    /// Accelerate, hold the speed, brake to a stop, stand still, repeated.
-    Braking,
-    /// ISO 4138 constant-radius steady-state circle: a left circle of the configured
-    /// radius, driven from the start speed with a slowly rising speed up to the end speed,
-    /// which is then held.
-    SteadyStateCircle,
-    /// ISO 7401 step steer: straight at the test speed, a fast steering ramp to a fixed
-    /// angle with the throttle held, then centre, brake to a stop; finished.
-    StepSteer,
-    /// A square city loop of four straights and four left turns, with stop lines in the
-    /// middle of straights 2 and 4, repeated.
-    City,
-}
-
-impl ScenarioKind {
-    /// Every scenario, in the order of [`crate::scenario_names`].
-    pub const ALL: &'static [ScenarioKind] = &[
-        ScenarioKind::DoubleLaneChange,
-        ScenarioKind::Braking,
-        ScenarioKind::SteadyStateCircle,
-        ScenarioKind::StepSteer,
-        ScenarioKind::City,
-    ];
-
-    /// The config name.
-    pub fn name(self) -> &'static str {
-        match self {
-            ScenarioKind::DoubleLaneChange => "double-lane-change",
-            ScenarioKind::Braking => "braking",
-            ScenarioKind::SteadyStateCircle => "steady-state-circle",
-            ScenarioKind::StepSteer => "step-steer",
-            ScenarioKind::City => "city",
-        }
-    }
-
-    /// The scenario of a config name.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.iter().copied().find(|kind| kind.name() == name)
-    }
-
-    /// Whether the scenario starts again after its end (and so never finishes).
-    pub fn repeats(self) -> bool {
-        match self {
-            ScenarioKind::DoubleLaneChange | ScenarioKind::Braking | ScenarioKind::City => true,
-            ScenarioKind::SteadyStateCircle | ScenarioKind::StepSteer => false,
-        }
-    }
-}
+/// The scripted scenarios: the config's [`efds_config::input::Scenario`], one type for
+/// the name in the file and the manoeuvre driven here.
+pub use efds_config::input::Scenario as ScenarioKind;
 
 /// Where the `braking` cycle is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -219,12 +169,7 @@ pub struct ScriptedDriver {
 impl ScriptedDriver {
     /// The scenario `params.scenario`; `steering_ratio` is the vehicle's (wheel / road wheel).
     pub fn new(params: &InputParams, steering_ratio: f64) -> Result<Self, InputError> {
-        let kind = ScenarioKind::from_name(&params.scenario).ok_or_else(|| {
-            InputError::UnknownScenario {
-                name: params.scenario.clone(),
-                known: crate::scenario_names().join(", "),
-            }
-        })?;
+        let kind = params.scenario;
         let (scenario, path) = match kind {
             ScenarioKind::DoubleLaneChange => (
                 Scenario::DoubleLaneChange {

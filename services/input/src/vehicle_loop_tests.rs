@@ -69,7 +69,7 @@ fn level_lateral_m_s2(motion: &VehicleMotion) -> f64 {
 #[test]
 fn steady_state_circle_holds_r_40_m_and_a_y_equals_v2_over_r_while_the_speed_rises() {
     let params = InputParams {
-        scenario: "steady-state-circle".into(),
+        scenario: efds_config::input::Scenario::SteadyStateCircle,
         ..InputParams::default()
     };
     let radius_m = 40.0;
@@ -179,7 +179,7 @@ fn double_lane_change_at_80_km_h_passes_the_cones_with_the_vehicle_model() {
 #[test]
 fn step_steer_ramps_within_the_iso_7401_time_then_stops_and_finishes() {
     let params = InputParams {
-        scenario: "step-steer".into(),
+        scenario: efds_config::input::Scenario::StepSteer,
         ..InputParams::default()
     };
     let target_rad = params.step_steer_wheel_angle_deg.to_radians();
@@ -257,7 +257,7 @@ fn step_steer_ramps_within_the_iso_7401_time_then_stops_and_finishes() {
 #[test]
 fn city_loop_stops_at_both_stop_lines_and_completes_the_loop() {
     let params = InputParams {
-        scenario: "city".into(),
+        scenario: efds_config::input::Scenario::City,
         ..InputParams::default()
     };
     let mut laps = 0;

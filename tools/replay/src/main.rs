@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 use clap::Parser;
-use efds_config::input::InputSourceKind;
+use efds_config::input::{InputSourceKind, Scenario};
 use efds_config::mca::McaAlgorithm;
 use efds_config::Config;
 use efds_mca::vestibular::VestibularModel;
@@ -23,7 +23,7 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// A scripted manoeuvre by name: double-lane-change, braking, steady-state-circle,
-    /// step-steer or city (`[input] scenario`; the list is efds_config::input::SCENARIO_NAMES).
+    /// step-steer or city (`[input] scenario`; the list is efds_config::input::Scenario).
     #[arg(long, value_name = "NAME", conflicts_with_all = ["driver_csv", "motion"])]
     scenario: Option<String>,
     /// A recorded driver input (t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,...).
@@ -78,7 +78,12 @@ fn run() -> anyhow::Result<()> {
     };
     if let Some(name) = &args.scenario {
         config.input.source = InputSourceKind::Scripted;
-        config.input.scenario = name.clone();
+        config.input.scenario = Scenario::from_name(name).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--scenario {name} is not allowed: expected one of {}",
+                Scenario::names()
+            )
+        })?;
     }
     if let Some(path) = &args.driver_csv {
         config.input.source = InputSourceKind::Csv;
