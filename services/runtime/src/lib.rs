@@ -10,15 +10,18 @@
 //! - [`stats`]: loop-time and lateness histograms and deadline-miss counters that never
 //!   allocate while recording;
 //! - [`heartbeat`]: the liveness sample every stage sends to the supervisor;
-//! - [`cli`]: the arguments every stage process takes.
+//! - [`cli`]: the arguments every stage process takes;
+//! - [`pm_qos`]: the CPU wake-up latency request (`/dev/cpu_dma_latency`) held for a run.
 
 pub mod cli;
 pub mod clock;
 pub mod heartbeat;
 pub mod placement;
+pub mod pm_qos;
 pub mod ports;
 pub mod relay;
 pub mod signals;
 pub mod stats;
 
 pub use placement::{apply_placement, lock_memory, PlacementOutcome};
+pub use pm_qos::CpuLatencyRequest;

@@ -27,7 +27,9 @@ use shared_types::{
 
 use children::{Child, ChildSpec};
 use efds_supervisor::policy::{self, ExitDecision, RestartPolicy, StopReason, STAGES};
-use efds_supervisor::report::{PlcSimReport, ProcessReport, RestartReport, RunReport};
+use efds_supervisor::report::{
+    CpuLatencyReport, PlcSimReport, ProcessReport, RestartReport, RunReport,
+};
 
 /// Start the EFDS motion pipeline and run it.
 #[derive(Debug, Parser)]
@@ -205,6 +207,16 @@ fn run() -> anyhow::Result<ExitCode> {
     let prefix = config.pipeline.service_prefix.clone();
     config.pipeline.service_prefix = prefix.clone();
     check_machine(&config)?;
+    // Held for the whole run, dropped (released) when the supervisor ends.
+    let mut cpu_latency_request =
+        efds_runtime::CpuLatencyRequest::hold("supervisor", config.pipeline.cpu_dma_latency_us);
+    let cpu_latency = CpuLatencyReport {
+        requested_us: config.pipeline.cpu_dma_latency_us,
+        held: cpu_latency_request.is_some(),
+        effective_us: cpu_latency_request
+            .as_mut()
+            .and_then(efds_runtime::CpuLatencyRequest::effective_us),
+    };
     let bin_dir = binary_dir(&args)?;
     let mut specs: Vec<ChildSpec> = Vec::new();
     if config.plc.simulated {
@@ -317,6 +329,7 @@ fn run() -> anyhow::Result<ExitCode> {
         plc_sim,
         placement,
         restarts,
+        cpu_latency,
     );
     println!("{}", report.summary());
     if let Some(path) = &args.report {
@@ -455,6 +468,7 @@ fn build_report(
     plc_sim: Option<PlcSimReport>,
     supervisor_placement: efds_runtime::PlacementOutcome,
     restarts: Vec<RestartReport>,
+    cpu_latency: CpuLatencyReport,
 ) -> RunReport {
     let processes = children
         .iter()
@@ -484,6 +498,7 @@ fn build_report(
         processes,
         supervisor_placement,
         restarts,
+        cpu_latency,
     }
 }
 

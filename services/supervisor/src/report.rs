@@ -135,6 +135,28 @@ impl PlcSimReport {
     }
 }
 
+/// The CPU wake-up latency request the supervisor held for the run
+/// (`pipeline.cpu_dma_latency_us`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CpuLatencyReport {
+    /// What the config asked for, µs (negative: nothing).
+    pub requested_us: i32,
+    /// True when the request was held for the run.
+    pub held: bool,
+    /// The limit in force at the start as the kernel reported it, µs.
+    pub effective_us: Option<i32>,
+}
+
+impl CpuLatencyReport {
+    fn to_json(self) -> Value {
+        json!({
+            "requested_us": (self.requested_us >= 0).then_some(self.requested_us),
+            "held": self.held,
+            "effective_us": self.effective_us,
+        })
+    }
+}
+
 /// Everything the supervisor learned about a run.
 #[derive(Debug, Clone)]
 pub struct RunReport {
@@ -160,6 +182,8 @@ pub struct RunReport {
     pub supervisor_placement: PlacementOutcome,
     /// Restarts of dead model processes, in order.
     pub restarts: Vec<RestartReport>,
+    /// The CPU wake-up latency request.
+    pub cpu_latency: CpuLatencyReport,
 }
 
 impl RunReport {
@@ -308,6 +332,7 @@ impl RunReport {
             "clean": self.clean(),
             "problems": self.problems(),
             "restarts": self.restarts.iter().map(RestartReport::to_json).collect::<Vec<_>>(),
+            "cpu_dma_latency": self.cpu_latency.to_json(),
             "end_to_end_latency_us": latency,
             "processes": processes,
             "watchdog": watchdog,
@@ -394,6 +419,11 @@ mod tests {
                 priority: 0,
             },
             restarts: Vec::new(),
+            cpu_latency: CpuLatencyReport {
+                requested_us: 0,
+                held: true,
+                effective_us: Some(0),
+            },
         }
     }
 
@@ -463,6 +493,26 @@ mod tests {
         assert_eq!(problems.len(), 1, "{problems:?}");
         assert!(problems[0].contains("violations"), "{problems:?}");
         report.plc_sim = None;
+        assert!(report.clean(), "{:?}", report.problems());
+    }
+
+    /// The wake-up latency request is reported as held or not, and a refused or switched
+    /// off request is no problem of the run (it is a machine setting, warned about once).
+    #[test]
+    fn the_cpu_latency_request_is_reported_and_never_a_problem() {
+        let mut report = parked_report();
+        let json = report.to_json();
+        assert_eq!(json["cpu_dma_latency"]["requested_us"], 0);
+        assert_eq!(json["cpu_dma_latency"]["held"], true);
+        assert_eq!(json["cpu_dma_latency"]["effective_us"], 0);
+        report.cpu_latency = CpuLatencyReport {
+            requested_us: -1,
+            held: false,
+            effective_us: None,
+        };
+        let json = report.to_json();
+        assert!(json["cpu_dma_latency"]["requested_us"].is_null(), "{json}");
+        assert_eq!(json["cpu_dma_latency"]["held"], false);
         assert!(report.clean(), "{:?}", report.problems());
     }
 }

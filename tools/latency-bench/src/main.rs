@@ -41,6 +41,11 @@ struct Cli {
     /// Busy SCHED_OTHER threads competing during every mode.
     #[arg(long, default_value_t = 0, value_name = "N")]
     cpu_load: usize,
+    /// The CPU wake-up latency held on /dev/cpu_dma_latency for every mode alike, µs
+    /// (0: idle CPUs poll; -1: leave the machine as it is). Default: the config's
+    /// `pipeline.cpu_dma_latency_us`.
+    #[arg(long, value_name = "US", allow_negative_numbers = true)]
+    cpu_dma_latency_us: Option<i32>,
     /// Skip the payload checks (headers, CRC, sequence, stroke range).
     #[arg(long)]
     no_payload_check: bool,
@@ -113,13 +118,15 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli) -> anyhow::Result<()> {
-    let conditions = Conditions {
+    let mut conditions = Conditions {
         rate_hz: cli.rate_hz,
         duration_s: cli.duration,
         fifo: !cli.no_fifo,
         pin: !cli.no_pin,
         cpu_load: cli.cpu_load,
         payload_check: !cli.no_payload_check,
+        cpu_dma_latency_us: -1,
+        cpu_dma_latency_held_us: None,
     };
     let duration = conditions.duration()?;
     conditions.tick_period_us()?;
@@ -173,6 +180,21 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     if config.pipeline.lock_memory {
         efds_runtime::lock_memory("latency-bench");
     }
+    conditions.cpu_dma_latency_us = cli
+        .cpu_dma_latency_us
+        .unwrap_or(config.pipeline.cpu_dma_latency_us);
+    if !(-1..=1_000_000).contains(&conditions.cpu_dma_latency_us) {
+        bail!(
+            "--cpu-dma-latency-us {} is not allowed: expected 0 to 1000000 µs, or -1 for none",
+            conditions.cpu_dma_latency_us
+        );
+    }
+    // Held for every mode alike (the stages it starts do not ask for it themselves).
+    let mut cpu_latency =
+        efds_runtime::CpuLatencyRequest::hold("latency-bench", conditions.cpu_dma_latency_us);
+    conditions.cpu_dma_latency_held_us = cpu_latency
+        .as_mut()
+        .and_then(efds_runtime::CpuLatencyRequest::effective_us);
     let _load = CpuLoad::start(conditions.cpu_load)?;
 
     let mut results: Vec<ModeResult> = Vec::new();

@@ -135,6 +135,9 @@ pub fn json_document(
             "pin": conditions.pin,
             "cpu_load_threads": conditions.cpu_load,
             "payload_check": conditions.payload_check,
+            // Held by the bench itself for every mode alike.
+            "cpu_dma_latency_requested_us": (conditions.cpu_dma_latency_us >= 0).then_some(conditions.cpu_dma_latency_us),
+            "cpu_dma_latency_in_force_us": conditions.cpu_dma_latency_held_us,
         },
         "modes": modes,
         "added_over_timer_floor_us": added_over_floor(results),

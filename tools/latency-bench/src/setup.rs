@@ -32,6 +32,12 @@ pub struct Conditions {
     pub cpu_load: usize,
     /// Check every payload (headers, CRC, ranges).
     pub payload_check: bool,
+    /// The CPU wake-up latency asked for on `/dev/cpu_dma_latency` for every mode, µs
+    /// (negative: none).
+    pub cpu_dma_latency_us: i32,
+    /// The limit in force while the modes ran, µs, when the request was held (None:
+    /// not asked for, refused, or unreadable).
+    pub cpu_dma_latency_held_us: Option<i32>,
 }
 
 impl Conditions {
@@ -241,6 +247,8 @@ mod tests {
             pin: false,
             cpu_load: 0,
             payload_check: true,
+            cpu_dma_latency_us: -1,
+            cpu_dma_latency_held_us: None,
         }
     }
 
