@@ -10,8 +10,9 @@
 //! - the **own-gap rule**: when the link itself did not run for longer than the
 //!   freshness limit (the machine stalled), the silence it did not see is not the
 //!   watchdog's, and the count restarts;
-//! - the **PLC that parks by itself** (its communication timeout) while active setpoints
-//!   go out: after 50 ms of that, the same park latch;
+//! - a PLC that parks by itself (its communication timeout) is only reported (its state
+//!   in `PlcStatus`): the watchdog alone decides that the PLC does not follow
+//!   (`watchdog.plc_not_following_ms`), faults and sends park itself;
 //! - the datagram's origin time, which never goes back;
 //! - the link state (no status yet, ok, timeout) and the PLC's last reported state.
 //!
@@ -69,10 +70,6 @@ pub fn encode_datagram(
 
 /// How often the park on silence is repeated, ns.
 pub const PARK_REPEAT_NS: u64 = 10_000_000;
-/// How long the PLC may report parking/parked while active setpoints go out before the
-/// link latches park (its first status after a soft start takes up to one status period
-/// and a tick), ns.
-pub const PLC_NOT_FOLLOWING_NS: u64 = 50_000_000;
 
 /// The windows the core works with, ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -128,8 +125,6 @@ pub struct Datagram {
 pub enum Notice {
     /// No approved setpoint for the silence window: the PLC was told to park.
     ParkOnSilence,
-    /// The PLC parks by itself while setpoints are active: park until the watchdog parks.
-    PlcParksByItself,
     /// The watchdog reports parked: setpoints resume.
     ParkReleased,
     /// The PLC reports a fault or e-stop, or its fault bits changed.
@@ -183,8 +178,6 @@ pub struct LinkCore {
     last_step_ns: u64,
     datagram_origin_ns: u64,
     park_latched: bool,
-    last_sent_mode: SetpointMode,
-    plc_parking_since_ns: Option<u64>,
     datagrams: u64,
     last_tick: Option<TickOrigin>,
     plc: PlcView,
@@ -201,8 +194,6 @@ impl LinkCore {
             last_step_ns: now_ns,
             datagram_origin_ns: 0,
             park_latched: false,
-            last_sent_mode: SetpointMode::Park,
-            plc_parking_since_ns: None,
             datagrams: 0,
             last_tick: None,
             plc: PlcView::default(),
@@ -231,7 +222,6 @@ impl LinkCore {
         if out.datagram.is_none() {
             self.park_on_silence(now_ns, &mut out);
         }
-        self.watch_plc_parking(now_ns, &mut out);
         out
     }
 
@@ -265,7 +255,6 @@ impl LinkCore {
             self.last_tick = Some(origin);
             origin
         });
-        self.last_sent_mode = cleared.mode;
         self.last_approved_ns = now_ns;
         self.datagrams += 1;
         out.datagram = Some(Datagram {
@@ -313,23 +302,6 @@ impl LinkCore {
         }
         self.park_latched = true;
         self.last_park_sent_ns = now_ns;
-    }
-
-    fn watch_plc_parking(&mut self, now_ns: u64, out: &mut LinkOutput) {
-        let plc_parking = self.status_fresh(now_ns)
-            && matches!(
-                self.plc.state,
-                Some(PlcState::Parking | PlcState::Parked | PlcState::Off)
-            );
-        if plc_parking && self.last_sent_mode == SetpointMode::Active && !self.park_latched {
-            let since_ns = *self.plc_parking_since_ns.get_or_insert(now_ns);
-            if now_ns.saturating_sub(since_ns) > PLC_NOT_FOLLOWING_NS {
-                self.park_latched = true;
-                out.notice(Notice::PlcParksByItself);
-            }
-        } else {
-            self.plc_parking_since_ns = None;
-        }
     }
 
     fn status_fresh(&self, now_ns: u64) -> bool {
@@ -607,44 +579,39 @@ mod tests {
         assert_eq!(c.guard().total_rejections(), 66);
     }
 
-    /// The PLC parking by itself while active setpoints go out latches park after 50 ms,
-    /// not before; a PLC that follows again before that clears the timer.
+    /// A PLC that parks by itself while active setpoints go out is only reported: the link
+    /// forwards the watchdog's modes unchanged (the watchdog alone decides that the PLC
+    /// does not follow, faults and sends park) and publishes the PLC's state.
     #[test]
-    fn a_plc_that_parks_by_itself_latches_park_after_fifty_ms() {
+    fn a_plc_that_parks_by_itself_is_reported_and_the_watchdogs_modes_go_out_unchanged() {
         let mut c = core();
         drive(&mut c, 1, 10, SetpointMode::Active);
-        let mut latched_at = None;
-        for k in 10..100u64 {
-            let plc = if k < 20 {
-                PlcState::Active
-            } else if k < 30 {
-                PlcState::Parking
-            } else if k < 35 {
-                PlcState::Active
+        for k in 10..200u64 {
+            // The watchdog turns to park at 150 ms (its plc-fault after 100 ms).
+            let mode = if k < 150 {
+                SetpointMode::Active
             } else {
-                PlcState::Parking
+                SetpointMode::Park
             };
             let out = c.step(
                 k * MS,
-                Some(&approved(k, SetpointMode::Active)),
-                Some(&status(plc)),
+                Some(&approved(k, mode)),
+                Some(&status(PlcState::Parking)),
             );
-            // The latch applies from the next setpoint on.
-            if latched_at.is_some() {
-                assert_eq!(mode_of(&out), Some(SetpointMode::Park), "{k}");
-            } else {
-                assert_eq!(mode_of(&out), Some(SetpointMode::Active), "{k}");
-            }
-            if out.notices.contains(&Some(Notice::PlcParksByItself)) {
-                latched_at = Some(k);
-            }
+            assert_eq!(mode_of(&out), Some(mode), "{k}");
+            assert!(
+                out.notices.iter().all(Option::is_none),
+                "{k}: {:?}",
+                out.notices
+            );
+            assert!(!c.park_latched(), "{k}");
         }
-        // Parking from 35 ms on: latched at the first step more than 50 ms later.
-        assert_eq!(latched_at, Some(86));
+        let mut s = PlcStatus::default();
+        c.fill_status(200 * MS, &mut s);
+        assert_eq!(s.plc_state, PlcState::Parking.code());
     }
 
-    /// A stale status (older than the timeout) is not "the PLC parks": no latch; the link
-    /// state follows the status age.
+    /// The link state follows the status age.
     #[test]
     fn the_link_state_follows_the_status_age() {
         let mut c = core();

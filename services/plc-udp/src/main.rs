@@ -108,15 +108,12 @@ fn log_notices(out: &LinkOutput, park_after_silence_ms: u32) {
             Notice::ParkOnSilence => eprintln!(
                 "plc-udp: no approved setpoint for {park_after_silence_ms} ms: told the PLC to park"
             ),
-            Notice::PlcParksByItself => eprintln!(
-                "plc-udp: the PLC parks by itself while setpoints are active: sending park until the watchdog parks"
-            ),
             Notice::ParkReleased => {
                 eprintln!("plc-udp: the watchdog reports parked: setpoints resume")
             }
-            Notice::PlcFault { state, fault_bits } => eprintln!(
-                "plc-udp: the PLC reports state {state}, fault bits {fault_bits:#010x}"
-            ),
+            Notice::PlcFault { state, fault_bits } => {
+                eprintln!("plc-udp: the PLC reports state {state}, fault bits {fault_bits:#010x}")
+            }
         }
     }
 }

@@ -537,16 +537,19 @@ impl Watchdog {
         }
     }
 
-    /// Every check, in order; every failing check is counted, the first is returned
-    /// (gross if any failing check was gross).
+    /// Every check, in order; every failing check is counted. Returned: the first gross
+    /// breach if any (the one that faults at once, so the fault is named by it: a repeated
+    /// tick that is also a jump faults as a spike, not as a sequence error), else the first.
     pub fn check(&mut self, now_ns: u64, command: &ActuatorCommand) -> Option<Breach> {
         let limits = self.limits;
         let n = limits.actuator_count;
         let mut first: Option<Breach> = None;
-        let mut any_gross = false;
+        let mut first_gross: Option<LimitKind> = None;
         let mut hit = |hits: &mut [u64; LIMIT_KIND_SLOTS], kind: LimitKind, gross: bool| {
             hits[kind.code() as usize] += 1;
-            any_gross |= gross;
+            if gross && first_gross.is_none() {
+                first_gross = Some(kind);
+            }
             if first.is_none() {
                 first = Some(Breach { kind, gross });
             }
@@ -682,10 +685,9 @@ impl Watchdog {
                 );
             }
         }
-        first.map(|b| Breach {
-            gross: any_gross,
-            ..b
-        })
+        first_gross
+            .map(|kind| Breach { kind, gross: true })
+            .or(first)
     }
 
     fn fresh(&self, now_ns: u64) -> bool {
@@ -1013,8 +1015,12 @@ impl Watchdog {
             WatchdogState::Fault if self.plc_state() == Some(PlcState::Fault) => SetpointMode::Hold,
             WatchdogState::Fault if self.at_middle() => SetpointMode::Park,
             // A PLC that is not following (off after a reset, parking or parked) parks
-            // by itself; active setpoints would have to start from its actual strokes.
-            WatchdogState::Parking
+            // by itself; active setpoints would have to start from its actual strokes,
+            // and a PLC that parked on its own timeout refuses them until it is sent
+            // park. The watchdog is the one that decides this (plc-udp only reports the
+            // PLC's state): while parking, and in a fault (the plc-fault of a PLC that
+            // parked by itself, or any other while the PLC parks).
+            WatchdogState::Parking | WatchdogState::Fault
                 if matches!(
                     self.plc_state(),
                     Some(PlcState::Off | PlcState::Parking | PlcState::Parked)

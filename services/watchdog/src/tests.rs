@@ -566,6 +566,36 @@ fn a_plc_that_keeps_parking_while_driven_faults_after_the_grace_time() {
         out.map(|o| o.status.reason),
         Some(TransitionReason::PlcFault.code())
     );
+    // The watchdog is the one that tells the PLC (plc-udp only forwards): park, from the
+    // fault on, while the PLC parks, though the path is not at the middle yet; a PLC that
+    // follows again is driven along the fault's own path (mode active) to the middle.
+    assert_eq!(
+        out.map(|o| o.setpoint.mode),
+        Some(SetpointMode::Park.code())
+    );
+    for plc_state in [PlcState::Parking, PlcState::Parked, PlcState::Off] {
+        tick += 1;
+        let out = wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&sine_command(tick)),
+            Some(&plc(plc_state)),
+        );
+        assert_eq!(
+            out.setpoint.mode,
+            SetpointMode::Park.code(),
+            "{plc_state:?}"
+        );
+    }
+    tick += 1;
+    let out = wd.step(
+        tick * PERIOD_NS,
+        None,
+        Some(&sine_command(tick)),
+        Some(&plc(PlcState::Active)),
+    );
+    assert_eq!(wd.state(), WatchdogState::Fault);
+    assert_eq!(out.setpoint.mode, SetpointMode::Active.code());
 }
 
 /// A still command at the middle (the platform at rest).
@@ -662,12 +692,13 @@ fn cases() -> Vec<Case> {
             c
         }),
         // 100 ms ahead of the clock, with a +100 mm step: refused (counted as a future
-        // origin and a spike), gross for the jump.
+        // origin and a spike), gross for the jump, and the fault is named by the gross
+        // kind (a mild one found first does not name it).
         Case {
             name: "future origin with a step",
-            kind: LimitKind::FutureOrigin,
+            kind: LimitKind::Spike,
             gross: true,
-            also: Some(LimitKind::Spike),
+            also: Some(LimitKind::FutureOrigin),
             gap_ms: 1,
             params: default(),
             prelude: still_command,
@@ -743,11 +774,13 @@ fn cases() -> Vec<Case> {
             c.pose.roll_rad = 7.5_f64.to_radians();
             c
         }),
+        // 7.05° is a mild tilt breach; the neutral pose it claims is a gross mismatch,
+        // which names the fault.
         Case {
             name: "neutral pose, tilted strokes",
-            kind: LimitKind::Tilt,
+            kind: LimitKind::PoseMismatch,
             gross: true,
-            also: Some(LimitKind::PoseMismatch),
+            also: Some(LimitKind::Tilt),
             gap_ms: 1,
             params: default(),
             prelude: rolled_command,
