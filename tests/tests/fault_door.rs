@@ -53,6 +53,21 @@ fn killing_the_watchdog_makes_plc_udp_park_the_plc() {
     eprintln!("plc-sim {}", report["plc"]);
     assert_killed(&report, "watchdog");
     print_matrix_row("watchdog SIGKILL", &report, None);
+    // A machine stall longer than the PLC's comm timeout before the kill makes the PLC
+    // park by itself while the watchdog still drives (which then faults, plc-fault): the
+    // case's precondition is gone, and the safe outcome is that earlier park. Only then
+    // is a comm-timeout park accepted; a watchdog killed while driving normally must be
+    // answered by plc-udp's park.
+    let spoiled = report["watchdog"]["last_transition_reason"] == "plc-fault"
+        && report["plc"]["comm_timeouts"].as_u64() >= Some(1);
+    if spoiled {
+        eprintln!(
+            "a machine stall timed the PLC out before the kill: its own park is the safe answer"
+        );
+        assert_plc_parked_safely(&config, &report, "comm-timeout");
+        assert_eq!(output.status.code(), Some(1));
+        return;
+    }
     let parking = assert_plc_parked_safely(&config, &report, "park-command");
     print_matrix_row("watchdog SIGKILL", &report, Some(parking));
     let silence_s = f64::from(config.plc.park_after_silence_ms) * 1e-3;

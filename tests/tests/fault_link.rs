@@ -203,6 +203,30 @@ fn garbage_and_foreign_status_datagrams_are_counted_and_ignored() {
     assert_eq!(link["status_malformed"].as_u64(), Some(garbage), "{link}");
     assert!(count(&report, &["plc_link", "status_received"]) >= 300);
     let watchdog = &report["watchdog"];
+    // A machine stall longer than the PLC's comm timeout (100 ms) makes the real PLC park
+    // by itself, and the watchdog then rightly faults (plc-fault): a safe outcome of its
+    // own, recognised by plc-sim's own count of comm timeouts. Without one, nothing may
+    // have faulted the watchdog: the fake fault reports were all ignored.
+    let stalled = count(&report, &["plc", "comm_timeouts"]) >= 1;
+    if stalled {
+        eprintln!(
+            "a machine stall timed the PLC out during the drive: plc-fault is the safe answer"
+        );
+        assert_eq!(watchdog["final_state"], "fault", "{watchdog}");
+        assert_eq!(
+            watchdog["last_transition_reason"], "plc-fault",
+            "{watchdog}"
+        );
+        assert_eq!(report["plc"]["last_parking"]["cause"], "comm-timeout");
+        assert_eq!(
+            report["plc"]["violations"].as_u64(),
+            Some(0),
+            "{}",
+            report["plc"]
+        );
+        assert_eq!(output.status.code(), Some(1), "{}", stderr_of(&output));
+        return;
+    }
     assert_eq!(watchdog["final_state"], "parked", "{watchdog}");
     assert_eq!(
         watchdog["fault_limit"],
