@@ -424,8 +424,11 @@ fn a_publisher_replacing_the_ik_that_tilts_the_strokes_apart_never_tilts_the_pla
 
 #[test]
 fn a_buggy_pose_stream_replacing_the_mca_faults_through_the_ik() {
-    // The IK answers a non-finite or out-of-reach pose with `reachable = 0` (the last
-    // reachable strokes, zero rates): the watchdog faults on it, first kind unreachable.
+    // The IK answers a non-finite pose with `reachable = 0` and the last reachable
+    // strokes at zero rates: the watchdog faults on it once that persists, kind
+    // unreachable. An out-of-reach pose gets its unclamped strokes with `reachable = 0`:
+    // counted as unreachable, and the fault is named by the gross breach those strokes
+    // make at once (stroke range, jump or tilt).
     buggy_upstream(
         "platform-pose",
         Some("mca"),
@@ -434,7 +437,7 @@ fn a_buggy_pose_stream_replacing_the_mca_faults_through_the_ik() {
             ("inf", &["unreachable"], 40),
             ("neg-inf", &["unreachable"], 40),
             ("huge-step", &["spike"], 40),
-            ("out-of-range", &["unreachable"], 40),
+            ("out-of-range", &["unreachable", "stroke", "spike", "tilt"], 40),
         ],
     );
 }
