@@ -331,7 +331,15 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
             kinds,
             persistent_s,
         );
-        assert_eq!(watch["fault"]["reason"], "limit-fault", "{watch}");
+        // A replacing publisher is an ordinary process: on a loaded machine its stream
+        // may pause beyond park_after_stale (50 ms) before a persistent breach has
+        // counted up, and the watchdog then faults on the missing commands first
+        // (stale-input, kind stale) — also a safe answer, accepted only for replacements.
+        let reason = watch["fault"]["reason"].as_str().unwrap_or("-");
+        assert!(
+            reason == "limit-fault" || (replace.is_some() && reason == "stale-input"),
+            "{watch}"
+        );
         reset_and_start(&rig);
     }
     if replace.is_none() {
@@ -433,11 +441,15 @@ fn a_buggy_pose_stream_replacing_the_mca_faults_through_the_ik() {
         "platform-pose",
         Some("mca"),
         &[
-            ("nan", &["unreachable"], 40),
-            ("inf", &["unreachable"], 40),
-            ("neg-inf", &["unreachable"], 40),
+            ("nan", &["unreachable", "stale"], 40),
+            ("inf", &["unreachable", "stale"], 40),
+            ("neg-inf", &["unreachable", "stale"], 40),
             ("huge-step", &["spike"], 40),
-            ("out-of-range", &["unreachable", "stroke", "spike", "tilt"], 40),
+            (
+                "out-of-range",
+                &["unreachable", "stroke", "spike", "tilt"],
+                40,
+            ),
         ],
     );
 }

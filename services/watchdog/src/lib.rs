@@ -149,6 +149,8 @@ pub struct Watchdog {
     /// True while `park_path_s` counts (left live motion, not yet at the middle).
     park_timing: bool,
     last_step_ns: Option<u64>,
+    /// The origin time the last setpoint was stamped with (the stream's clock), ns.
+    last_stamp_ns: Option<u64>,
     /// Since when the watchdog has been running without a gap longer than the freshness
     /// limit (its own stalls do not count against upstream).
     awake_since_ns: u64,
@@ -251,6 +253,7 @@ impl Watchdog {
             park_path_s: 0.0,
             park_timing: false,
             last_step_ns: None,
+            last_stamp_ns: None,
             awake_since_ns: 0,
             plc_not_following_since_ns: None,
             limit_hits: [0; LIMIT_KIND_SLOTS],
@@ -394,28 +397,6 @@ impl Watchdog {
         if gap_ns > self.limits.stale_ns {
             self.awake_since_ns = now_ns;
         }
-        // The path follows real time: a step covers the gap since the last one (when the
-        // chain upstream is silent the shell steps only every few periods), integrated in
-        // sub-steps of at most one period so the path is the same however it is sampled.
-        // It never catches up more than MAX_CATCH_UP_PERIODS, so that after a stall it
-        // resumes from where it was instead of jumping to where it would be.
-        // A step with a command is stamped with the command's origin (the vehicle tick),
-        // which after a stall of the chain comes in a burst of ticks 1 ms apart in origin
-        // time but not in wall time: catching up there would put more path between two
-        // setpoints than their origin times allow, so command steps cover at most two
-        // periods. Steps of the watchdog's own (stamped with now) catch up fully.
-        let catch_up_periods = if command.is_some() {
-            2
-        } else {
-            MAX_CATCH_UP_PERIODS
-        };
-        let covered_s = if gap_ns == 0 {
-            self.tick_period_s
-        } else {
-            (gap_ns as f64 * 1e-9).min(f64::from(catch_up_periods) * self.tick_period_s)
-        };
-        let substeps = ((covered_s / self.tick_period_s).ceil() as u32).clamp(1, catch_up_periods);
-        let dt_s = covered_s / f64::from(substeps);
         self.last_step_ns = Some(now_ns);
 
         if let Some(status) = plc {
@@ -433,19 +414,57 @@ impl Watchdog {
         }
         self.check_freshness(now_ns);
         self.check_driver_input(now_ns);
-        for _ in 0..substeps {
-            self.advance_state(now_ns, dt_s);
-        }
-        // A step without an accepted command is timed by the watchdog's own clock, so the
-        // setpoint stream's origin times keep advancing while the chain upstream is silent
-        // or refused.
+
+        // The setpoint's time stamp: the accepted command's origin (the vehicle tick), or
+        // the watchdog's own clock when no command was accepted, so that the stream's time
+        // keeps advancing while upstream is silent or refused; never earlier than the last
+        // stamp (a late command after a step on the watchdog's own clock).
         let accepted = command.is_some_and(|c| c.header == self.last_header);
-        let t_origin_ns = if accepted {
+        let origin_ns = if accepted {
             self.last_header.t_origin_ns
         } else {
             now_ns
         };
-        self.output(now_ns, t_origin_ns)
+        let stamp_ns = self
+            .last_stamp_ns
+            .map_or(origin_ns, |last| origin_ns.max(last));
+        let stamp_gap_ns = self.last_stamp_ns.map(|last| stamp_ns - last);
+        self.last_stamp_ns = Some(stamp_ns);
+
+        // The path follows real time: a step covers the gap since the last one (when the
+        // chain upstream is silent the shell steps only every few periods), integrated in
+        // sub-steps of at most one period so the path is the same however it is sampled.
+        // It never catches up more than MAX_CATCH_UP_PERIODS, so that after a stall it
+        // resumes from where it was instead of jumping to where it would be. A step with
+        // a command catches up at most two periods: after a stall of the chain its ticks
+        // come in a burst, 1 ms apart in origin time but not in wall time. And a step never
+        // covers more time than its stamp is after the last one: a PLC (or plc-sim) judges
+        // speed and acceleration on these stamps, so the path between two setpoints must
+        // fit in the time between their stamps (a late command stamped just after a step on
+        // the watchdog's own clock once put a whole period of path into a few µs of stamp).
+        let catch_up_periods = if command.is_some() {
+            2
+        } else {
+            MAX_CATCH_UP_PERIODS
+        };
+        let wall_s = if gap_ns == 0 {
+            self.tick_period_s
+        } else {
+            gap_ns as f64 * 1e-9
+        };
+        let stamp_s = stamp_gap_ns.map_or(self.tick_period_s, |gap| gap as f64 * 1e-9);
+        let covered_s = wall_s
+            .min(stamp_s)
+            .min(f64::from(catch_up_periods) * self.tick_period_s);
+        if covered_s > 0.0 {
+            let substeps =
+                ((covered_s / self.tick_period_s).ceil() as u32).clamp(1, catch_up_periods);
+            let dt_s = covered_s / f64::from(substeps);
+            for _ in 0..substeps {
+                self.advance_state(now_ns, dt_s);
+            }
+        }
+        self.output(now_ns, stamp_ns)
     }
 
     fn apply_operator(&mut self, now_ns: u64, kind: OperatorCommandKind) {

@@ -1784,3 +1784,68 @@ fn a_frozen_plc_status_is_a_plc_that_does_not_follow() {
         "{waited_ns} ns"
     );
 }
+
+/// The setpoints' stamps are the stream's clock, which a PLC (and plc-sim) judges speed
+/// on: they never go back, and the path between two setpoints fits in the time between
+/// their stamps. The case: a step on the watchdog's own clock (no command in time), then
+/// a late command whose origin is before that stamp, then one stamped just after it. The
+/// path used to cover each step's wall-clock gap (1 ms) while the stamps (after plc-udp
+/// kept them from going back) were 0 and 10 µs apart: 12 m/s as the PLC judged it.
+#[test]
+fn the_path_between_two_setpoints_fits_in_the_time_between_their_stamps() {
+    let mut wd = watchdog();
+    let t = run_to_active(&mut wd);
+    // Let the path come up to speed on the sine first.
+    let mut tick = t;
+    for _ in 0..400 {
+        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+        tick += 1;
+    }
+    let mut outputs = Vec::new();
+    let last = wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+    outputs.push(last.setpoint);
+    // wall +2 ms: nothing came; the watchdog steps on its own clock.
+    outputs.push(wd.step((tick + 2) * PERIOD_NS, None, None, None).setpoint);
+    // wall +3 ms: the command of tick + 1 arrives late (origin 2 ms before the last stamp).
+    let late = sine_command(tick + 1);
+    outputs.push(
+        wd.step((tick + 3) * PERIOD_NS, None, Some(&late), None)
+            .setpoint,
+    );
+    // wall +4 ms: a command stamped 10 µs after the own-clock step.
+    let mut close = sine_command(tick + 2);
+    close.header.t_origin_ns = (tick + 2) * PERIOD_NS + 10_000;
+    outputs.push(
+        wd.step((tick + 4) * PERIOD_NS, None, Some(&close), None)
+            .setpoint,
+    );
+    // Then the chain is back on time.
+    for k in 3..50 {
+        let command = sine_command(tick + k);
+        outputs.push(
+            wd.step((tick + k + 2) * PERIOD_NS, None, Some(&command), None)
+                .setpoint,
+        );
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    let speed_limit_m_s = WatchdogParams::default().max_stroke_speed_m_s;
+    let mut moved_m = 0.0_f64;
+    for (k, pair) in outputs.windows(2).enumerate() {
+        let (before, after) = (&pair[0], &pair[1]);
+        assert!(
+            after.header.t_origin_ns >= before.header.t_origin_ns,
+            "step {k}: the stamp went back"
+        );
+        let dt_s = (after.header.t_origin_ns - before.header.t_origin_ns) as f64 * 1e-9;
+        for i in 0..3 {
+            let ds_m = (after.stroke_m[i] - before.stroke_m[i]).abs();
+            moved_m = moved_m.max(ds_m);
+            assert!(
+                ds_m <= speed_limit_m_s * dt_s + 1e-12,
+                "step {k}, actuator {i}: {ds_m} m in {dt_s} s of stamps"
+            );
+        }
+    }
+    // The case is not vacuous: the path does move (about 0.1 mm per period on the sine).
+    assert!(moved_m > 5e-5, "{moved_m}");
+}
