@@ -156,18 +156,29 @@ fn sigkill_parks(process: &str) {
         Some(1),
         "a dead process fails the run\n{stderr}"
     );
-    // The supervisor sees the death within its 20 ms poll and orders park; if the
-    // watchdog's 50 ms freshness limit passes first, it faults on the stale input.
-    check_case(
-        &rig,
-        &format!("SIGKILL {process}"),
-        &watch,
-        t_inject_ns,
-        &["parking", "fault"],
-        &["stale"],
-        config.watchdog.park_after_stale_ms * 1e-3,
-    );
     let report = read_json(std::path::Path::new(&report_path));
+    // A machine stall longer than the PLC's comm timeout (100 ms; seen with two busy
+    // threads on this VM) makes the PLC park by itself, and the watchdog answers with
+    // plc-fault before the kill's own answer: a safe outcome of its own, accepted only
+    // when plc-sim itself counted the timeout. The rest (zero violations, parked at the
+    // middle, the stop reason) must hold either way.
+    let stalled = watch["fault"]["reason"] == "plc-fault"
+        && report["plc"]["comm_timeouts"].as_u64() >= Some(1);
+    if stalled {
+        eprintln!("SIGKILL {process}: a machine stall timed the PLC out first: plc-fault");
+    } else {
+        // The supervisor sees the death within its 20 ms poll and orders park; if the
+        // watchdog's 50 ms freshness limit passes first, it faults on the stale input.
+        check_case(
+            &rig,
+            &format!("SIGKILL {process}"),
+            &watch,
+            t_inject_ns,
+            &["parking", "fault"],
+            &["stale"],
+            config.watchdog.park_after_stale_ms * 1e-3,
+        );
+    }
     let reason = report["stop_reason"].as_str().unwrap_or_default();
     assert!(
         reason.contains(process) && reason.contains("signal 9"),
