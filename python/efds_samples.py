@@ -365,10 +365,24 @@ def _spec(name: str, max_publishers: int, max_subscribers: int, buffer: int) -> 
     )
 
 
-DRIVER_INPUT = _spec("driver_input", 2, 6, 4)
-VEHICLE_MOTION = _spec("vehicle_motion", 2, 6, 4)
-PLATFORM_POSE = _spec("platform_pose", 2, 6, 4)
-ACTUATOR_COMMAND = _spec("actuator_command", 2, 6, 4)
+def _model(name: str) -> ServiceSpec:
+    """A model service: one publisher (a second only on a test rig with
+    ``[pipeline] fault_injection_publishers``), two notifiers on its event service."""
+    return ServiceSpec(
+        name=name,
+        max_publishers=1,
+        max_subscribers=6,
+        history_size=1,
+        subscriber_buffer_size=4,
+        max_listeners=6,
+        max_notifiers=2,
+    )
+
+
+DRIVER_INPUT = _model("driver_input")
+VEHICLE_MOTION = _model("vehicle_motion")
+PLATFORM_POSE = _model("platform_pose")
+ACTUATOR_COMMAND = _model("actuator_command")
 APPROVED_SETPOINT = _spec("approved_setpoint", 1, 6, 4)
 WATCHDOG_STATUS = _spec("watchdog_status", 1, 6, 4)
 PLC_STATUS = _spec("plc_status", 1, 6, 4)
@@ -377,6 +391,8 @@ STAGE_HEARTBEAT = _spec("stage_heartbeat", 8, 4, 64)
 #: ``VehicleMotion`` from an external process (``[vehicle] source = "external"``); the
 #: vehicle stage relays the newest fresh sample onto ``VEHICLE_MOTION`` every tick.
 VEHICLE_MOTION_EXTERNAL = _spec("vehicle_motion_external", 2, 4, 4)
+#: The supervisor's liveness (``StageHeartbeat`` with ``stage`` = 100) to the watchdog.
+SUPERVISOR_HEARTBEAT = _spec("supervisor_heartbeat", 1, 4, 4)
 
 #: Every service of a pipeline.
 ALL_SERVICES: Tuple[ServiceSpec, ...] = (
@@ -390,6 +406,7 @@ ALL_SERVICES: Tuple[ServiceSpec, ...] = (
     OPERATOR_COMMAND,
     STAGE_HEARTBEAT,
     VEHICLE_MOTION_EXTERNAL,
+    SUPERVISOR_HEARTBEAT,
 )
 
 DriverInput.SERVICE = DRIVER_INPUT
@@ -441,6 +458,7 @@ CODES: Dict[str, Dict[str, int]] = {
         "plc-fault": 9,
         "stale-driver-input": 10,
         "plc-e-stop": 11,
+        "supervisor-lost": 12,
     },
     "LimitKind": {
         "stroke": 0,
@@ -465,6 +483,7 @@ CODES: Dict[str, Dict[str, int]] = {
         "plc-not-parked": 2,
         "plc-not-at-middle": 3,
         "expired": 4,
+        "supervisor-lost": 5,
     },
     "StageId": {
         "input": 0,

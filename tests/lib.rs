@@ -86,6 +86,23 @@ impl TestRig {
     /// A config with a unique prefix and ports, plus `extra` TOML appended (sections the
     /// test wants to change; it must not repeat `[pipeline]` or `[plc]`).
     pub fn new(tag: &str, extra: &str) -> Self {
+        Self::build(tag, "", "", extra)
+    }
+
+    /// [`Self::new`] for a rig whose model services admit the fault-injection tests'
+    /// second publisher (`[pipeline] fault_injection_publishers = true`).
+    pub fn with_fault_injection(tag: &str, extra: &str) -> Self {
+        Self::build(tag, "fault_injection_publishers = true\n", "", extra)
+    }
+
+    /// [`Self::new`] for a rig whose PLC the test runs itself (`[plc] simulated = false`:
+    /// the supervisor starts no plc-sim), e.g. so that the PLC outlives the supervisor.
+    /// `extra` must then say `[supervisor] auto_start = false`.
+    pub fn with_external_plc(tag: &str, extra: &str) -> Self {
+        Self::build(tag, "", "simulated = false\n", extra)
+    }
+
+    fn build(tag: &str, pipeline: &str, plc: &str, extra: &str) -> Self {
         static ONE_RIG: std::sync::Mutex<()> = std::sync::Mutex::new(());
         // A test that failed while holding the rig poisons the lock; the next still runs.
         let one_rig_at_a_time = ONE_RIG.lock().unwrap_or_else(|e| e.into_inner());
@@ -96,7 +113,7 @@ impl TestRig {
         let host_port = free_udp_port();
         let config = dir.join("config.toml");
         let text = format!(
-            "[pipeline]\nservice_prefix = \"{prefix}\"\n\n[plc]\nplc_address = \"127.0.0.1:{plc_port}\"\nhost_address = \"127.0.0.1:{host_port}\"\n\n{extra}\n"
+            "[pipeline]\nservice_prefix = \"{prefix}\"\n{pipeline}\n[plc]\n{plc}plc_address = \"127.0.0.1:{plc_port}\"\nhost_address = \"127.0.0.1:{host_port}\"\n\n{extra}\n"
         );
         std::fs::write(&config, text).unwrap_or_default();
         Self {

@@ -180,6 +180,9 @@ coded_enum! {
         StaleDriverInput = 10 => "stale-driver-input",
         /// The PLC reported its own emergency stop.
         PlcEStop = 11 => "plc-e-stop",
+        /// The supervisor that started the watchdog died or fell silent
+        /// (`watchdog.supervisor_timeout_ms`): park, and no start until it is back.
+        SupervisorLost = 12 => "supervisor-lost",
     }
 }
 
@@ -241,6 +244,8 @@ coded_enum! {
         PlcNotAtMiddle = 3 => "plc-not-at-middle",
         /// No fresh command arrived within `watchdog.start_request_timeout_ms`.
         Expired = 4 => "expired",
+        /// The supervisor that started the watchdog is dead or silent.
+        SupervisorLost = 5 => "supervisor-lost",
     }
 }
 

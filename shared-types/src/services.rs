@@ -13,8 +13,13 @@ use crate::samples::*;
 pub struct ServiceSpec {
     /// The name below the prefix.
     pub name: &'static str,
-    /// Maximum number of publishers. 1 for the approved setpoints: only the watchdog.
+    /// Maximum number of publishers on a production rig. 1 wherever one process owns the
+    /// stream; the approved setpoints: only the watchdog.
     pub max_publishers: usize,
+    /// Publishers admitted beyond [`Self::max_publishers`] on a test rig
+    /// (`[pipeline] fault_injection_publishers = true`): 1 on the model services, where the
+    /// fault-injection tests add a buggy upstream; 0 everywhere else.
+    pub fault_injection_publishers: usize,
     /// Maximum number of subscribers.
     pub max_subscribers: usize,
     /// Samples a late-joining subscriber receives.
@@ -28,6 +33,16 @@ pub struct ServiceSpec {
 }
 
 impl ServiceSpec {
+    /// The publisher count of this service in a pipeline with or without the
+    /// fault-injection publishers (`[pipeline] fault_injection_publishers`).
+    pub const fn publishers(&self, fault_injection: bool) -> usize {
+        if fault_injection {
+            self.max_publishers + self.fault_injection_publishers
+        } else {
+            self.max_publishers
+        }
+    }
+
     /// The full service name under a prefix.
     pub fn full_name(&self, prefix: &str) -> String {
         format!("{}/{}", prefix.trim_end_matches('/'), self.name)
@@ -49,6 +64,7 @@ const fn spec(
     ServiceSpec {
         name,
         max_publishers,
+        fault_injection_publishers: 0,
         max_subscribers,
         history_size: 1,
         subscriber_buffer_size,
@@ -57,18 +73,28 @@ const fn spec(
     }
 }
 
+/// A model service: one publisher, one more on a test rig for a buggy upstream.
+const fn model(name: &'static str) -> ServiceSpec {
+    let mut spec = spec(name, 1, 6, 4);
+    spec.fault_injection_publishers = 1;
+    spec.max_notifiers = 2;
+    spec
+}
+
 // Subscriber counts leave room for monitors and test probes besides the next stage.
-// Publisher counts are 1 where one process owns the stream, except where fault-injection
-// tests must be able to add a buggy upstream (vehicle, mca, ik outputs: 2).
+// Publisher counts are 1 where one process owns the stream; the model services admit a
+// second one only on a test rig (`[pipeline] fault_injection_publishers`). Their event
+// services always admit two notifiers: a notifier cannot inject a sample, and one event
+// QoS for both kinds of rig keeps every opener's event settings equal.
 
 /// Driver input: input → vehicle, watchdog (buttons), monitors.
-pub const DRIVER_INPUT: ServiceSpec = spec("driver_input", 2, 6, 4);
+pub const DRIVER_INPUT: ServiceSpec = model("driver_input");
 /// Vehicle motion: vehicle → mca, input (path-following driver), monitors.
-pub const VEHICLE_MOTION: ServiceSpec = spec("vehicle_motion", 2, 6, 4);
+pub const VEHICLE_MOTION: ServiceSpec = model("vehicle_motion");
 /// Platform pose: mca → ik, monitors.
-pub const PLATFORM_POSE: ServiceSpec = spec("platform_pose", 2, 6, 4);
+pub const PLATFORM_POSE: ServiceSpec = model("platform_pose");
 /// Actuator command: ik → watchdog, monitors.
-pub const ACTUATOR_COMMAND: ServiceSpec = spec("actuator_command", 2, 6, 4);
+pub const ACTUATOR_COMMAND: ServiceSpec = model("actuator_command");
 /// Approved setpoint: watchdog → plc-udp, monitors. Exactly one publisher: safety has one door.
 pub const APPROVED_SETPOINT: ServiceSpec = spec("approved_setpoint", 1, 6, 4);
 /// Watchdog status: watchdog → supervisor, monitors.
@@ -85,6 +111,13 @@ pub const STAGE_HEARTBEAT: ServiceSpec = spec("stage_heartbeat", 8, 4, 64);
 /// is no [`Carried::SERVICE`]: it is opened by this spec. Two publishers: a restarted
 /// external process finds a slot while the dead one's is not cleaned up yet.
 pub const VEHICLE_MOTION_EXTERNAL: ServiceSpec = spec("vehicle_motion_external", 2, 4, 4);
+/// The supervisor's own liveness: supervisor → watchdog, every 20 ms. It carries
+/// [`StageHeartbeat`] (with `stage` = [`SUPERVISOR_STAGE_CODE`]) and is opened by this spec.
+/// A watchdog started by a supervisor that hears nothing on it for
+/// `watchdog.supervisor_timeout_ms` parks the platform (a stopped or hung supervisor).
+pub const SUPERVISOR_HEARTBEAT: ServiceSpec = spec("supervisor_heartbeat", 1, 4, 4);
+/// The `stage` code of the supervisor's heartbeats (not a [`crate::StageId`]).
+pub const SUPERVISOR_STAGE_CODE: u32 = 100;
 
 impl Carried for DriverInput {
     const SERVICE: ServiceSpec = DRIVER_INPUT;
@@ -126,6 +159,7 @@ pub const ALL_SERVICES: &[ServiceSpec] = &[
     OPERATOR_COMMAND,
     STAGE_HEARTBEAT,
     VEHICLE_MOTION_EXTERNAL,
+    SUPERVISOR_HEARTBEAT,
 ];
 
 #[cfg(test)]
@@ -146,7 +180,26 @@ mod tests {
 
     #[test]
     fn approved_setpoints_admit_exactly_one_publisher() {
-        assert_eq!(<ApprovedSetpoint as Carried>::SERVICE.max_publishers, 1);
-        assert_eq!(<ApprovedSetpoint as Carried>::SERVICE.max_notifiers, 1);
+        let spec = <ApprovedSetpoint as Carried>::SERVICE;
+        assert_eq!(spec.max_publishers, 1);
+        assert_eq!(spec.max_notifiers, 1);
+        // Not even on a test rig.
+        assert_eq!(spec.publishers(true), 1);
+    }
+
+    #[test]
+    fn model_services_admit_one_publisher_and_a_second_only_on_a_test_rig() {
+        for spec in [
+            DRIVER_INPUT,
+            VEHICLE_MOTION,
+            PLATFORM_POSE,
+            ACTUATOR_COMMAND,
+        ] {
+            assert_eq!(spec.publishers(false), 1, "{}", spec.name);
+            assert_eq!(spec.publishers(true), 2, "{}", spec.name);
+        }
+        for spec in ALL_SERVICES {
+            assert!(spec.max_notifiers >= spec.publishers(true), "{}", spec.name);
+        }
     }
 }

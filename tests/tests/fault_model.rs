@@ -308,7 +308,7 @@ fn sigstop_longer_than_the_stale_limit_faults_parks_and_recovers_on_operator_com
 /// counted while the real stream keeps the platform active.
 fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str], u32)]) {
     let _slot = drive_slot();
-    let rig = TestRig::new(&format!("bug-{service}"), EXTRA);
+    let rig = TestRig::with_fault_injection(&format!("bug-{service}"), EXTRA);
     let config = rig.load_config();
     let report_path = report_arg(&rig);
     let mut supervisor =
@@ -483,7 +483,7 @@ fn watchdog_status(rig: &TestRig) -> Value {
 #[test]
 fn a_buggy_vehicle_motion_publisher_never_reaches_the_plc() {
     let _slot = drive_slot();
-    let rig = TestRig::new("bug-vehicle-motion", EXTRA);
+    let rig = TestRig::with_fault_injection("bug-vehicle-motion", EXTRA);
     let report_path = report_arg(&rig);
     let mut supervisor =
         rig.spawn_supervisor(&["--duration", "180", "--quiet", "--report", &report_path]);

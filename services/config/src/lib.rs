@@ -186,6 +186,14 @@ impl Config {
                 "false when plc.simulated = false (with real hardware, motion starts only on an operator start: efds-operator start)",
             ));
         }
+        // A second publisher on the model services is a test rig's, never a real one's.
+        if self.pipeline.fault_injection_publishers && !self.plc.simulated {
+            return Err(ConfigError::invalid(
+                "pipeline.fault_injection_publishers",
+                true,
+                "false when plc.simulated = false (a real rig's model services admit one publisher each)",
+            ));
+        }
         if self.watchdog.max_tilt_rad() >= std::f64::consts::FRAC_PI_2 {
             return Err(ConfigError::invalid(
                 "watchdog.max_tilt_deg",
@@ -231,6 +239,24 @@ mod tests {
         config
             .validate()
             .expect("an operator-started real rig is valid");
+    }
+
+    #[test]
+    fn fault_injection_publishers_with_a_real_plc_are_refused() {
+        let mut config = Config::default();
+        config.supervisor.auto_start = false;
+        config.plc.simulated = false;
+        config.pipeline.fault_injection_publishers = true;
+        let err = config.validate().unwrap_err();
+        assert_eq!(
+            err.key(),
+            Some("pipeline.fault_injection_publishers"),
+            "{err}"
+        );
+        config.plc.simulated = true;
+        config
+            .validate()
+            .expect("a simulated test rig may have them");
     }
 
     #[test]

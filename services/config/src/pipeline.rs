@@ -22,6 +22,10 @@ pub struct PipelineParams in "pipeline" |s| {
     /// The CPU wake-up latency held on `/dev/cpu_dma_latency` for the run, µs (0: idle
     /// CPUs poll instead of sleeping deeply); −1 leaves the machine's setting alone.
     cpu_dma_latency_us: i32 = 0, int(-1, 1_000_000);
+    /// Admit one more publisher on the model services (driver_input, vehicle_motion,
+    /// platform_pose, actuator_command) for the fault-injection tests' buggy upstreams.
+    /// Never on the approved setpoints; refused with `plc.simulated = false`.
+    fault_injection_publishers: bool = false;
 }
 }
 

@@ -39,6 +39,10 @@ pub struct WatchdogParams in "watchdog" |s| {
     /// first status after a soft start (status every 10 ms), short against the PLC's own
     /// parking.
     plc_not_following_ms: f64 = 100.0, in_range(20.0, 10_000.0);
+    /// A watchdog started by a supervisor parks when it hears nothing from it for this
+    /// long (a stopped or hung supervisor; its death is noticed at once), ms. The
+    /// supervisor beats every 20 ms.
+    supervisor_timeout_ms: f64 = 500.0, in_range(100.0, 60_000.0);
     /// A command older than this (origin time to now) is stale, ms.
     stale_after_ms: f64 = 10.0, in_range(1.0, 1000.0);
     /// Without a fresh command for this long while active, the watchdog faults and parks, ms.

@@ -235,6 +235,12 @@ fn run() -> anyhow::Result<()> {
         }
         let tick = core.last_tick().map_or(0, |o| o.tick);
         heartbeat.maybe_send(now_ns, tick, &stats, false)?;
+        // The supervisor died: the watchdog parks its path and leaves; when its setpoints
+        // have stopped and the PLC was told to park on that silence, plc-udp leaves too.
+        if context.orphaned.requested() && core.park_latched() {
+            eprintln!("plc-udp: the supervisor and the watchdog are gone: the PLC was told to park; leaving");
+            break;
+        }
     }
     // Leaving: tell the PLC to park by itself (it would on its communication timeout too).
     if let Some(datagram) = core.final_park(monotonic_ns()) {

@@ -97,8 +97,155 @@ fn service_name(spec: &ServiceSpec, prefix: &str) -> Result<ServiceName, PortErr
     ServiceName::new(&full).map_err(|e| PortError::new("invalid service name", &full, e))
 }
 
+/// The QoS settings a service was found with (or must have).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FoundQos {
+    max_publishers: usize,
+    max_subscribers: usize,
+    history_size: usize,
+    subscriber_buffer_size: usize,
+    safe_overflow: bool,
+    pubsub_max_nodes: usize,
+    max_notifiers: usize,
+    max_listeners: usize,
+    event_id_max_value: usize,
+    event_max_nodes: usize,
+}
+
+fn expected_qos(spec: &ServiceSpec, fault_injection: bool) -> FoundQos {
+    FoundQos {
+        max_publishers: spec.publishers(fault_injection),
+        max_subscribers: spec.max_subscribers,
+        history_size: spec.history_size,
+        subscriber_buffer_size: spec.subscriber_buffer_size,
+        safe_overflow: true,
+        pubsub_max_nodes: MAX_NODES,
+        max_notifiers: spec.max_notifiers,
+        max_listeners: spec.max_listeners,
+        event_id_max_value: EVENT_ID_MAX_VALUE,
+        event_max_nodes: MAX_NODES,
+    }
+}
+
+/// The first setting in which `found` differs from `expected`, as an error naming the
+/// service, the setting, both values and the likely cause.
+fn verify_qos(service: &str, found: &FoundQos, expected: &FoundQos) -> Result<(), PortError> {
+    let settings: [(&str, String, String); 10] = [
+        (
+            "max_publishers",
+            found.max_publishers.to_string(),
+            expected.max_publishers.to_string(),
+        ),
+        (
+            "max_subscribers",
+            found.max_subscribers.to_string(),
+            expected.max_subscribers.to_string(),
+        ),
+        (
+            "history_size",
+            found.history_size.to_string(),
+            expected.history_size.to_string(),
+        ),
+        (
+            "subscriber_max_buffer_size",
+            found.subscriber_buffer_size.to_string(),
+            expected.subscriber_buffer_size.to_string(),
+        ),
+        (
+            "safe_overflow",
+            found.safe_overflow.to_string(),
+            expected.safe_overflow.to_string(),
+        ),
+        (
+            "max_nodes",
+            found.pubsub_max_nodes.to_string(),
+            expected.pubsub_max_nodes.to_string(),
+        ),
+        (
+            "event max_notifiers",
+            found.max_notifiers.to_string(),
+            expected.max_notifiers.to_string(),
+        ),
+        (
+            "event max_listeners",
+            found.max_listeners.to_string(),
+            expected.max_listeners.to_string(),
+        ),
+        (
+            "event event_id_max_value",
+            found.event_id_max_value.to_string(),
+            expected.event_id_max_value.to_string(),
+        ),
+        (
+            "event max_nodes",
+            found.event_max_nodes.to_string(),
+            expected.event_max_nodes.to_string(),
+        ),
+    ];
+    match settings.iter().find(|(_, f, e)| f != e) {
+        None => Ok(()),
+        Some((setting, f, e)) => Err(PortError {
+            action: "refusing service",
+            what: service.to_string(),
+            detail: format!(
+                "it exists with {setting} = {f}, this pipeline needs {e} (created by another process or another EFDS version, or a test rig's `[pipeline] fault_injection_publishers` differs; stop that process, or remove the service)"
+            ),
+        }),
+    }
+}
+
+/// Which pipeline's services to open: the prefix, and whether it is a test rig whose
+/// model services admit a fault-injection publisher (`[pipeline]
+/// fault_injection_publishers`). A plain `&str` prefix is a production pipeline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceScope<'a> {
+    /// `[pipeline] service_prefix`.
+    pub prefix: &'a str,
+    /// `[pipeline] fault_injection_publishers`.
+    pub fault_injection: bool,
+}
+
+impl<'a> ServiceScope<'a> {
+    /// The scope of a configured pipeline.
+    pub fn of(pipeline: &'a efds_config::PipelineParams) -> Self {
+        Self {
+            prefix: &pipeline.service_prefix,
+            fault_injection: pipeline.fault_injection_publishers,
+        }
+    }
+}
+
+impl<'a> From<&'a str> for ServiceScope<'a> {
+    fn from(prefix: &'a str) -> Self {
+        Self {
+            prefix,
+            fault_injection: false,
+        }
+    }
+}
+
+impl<'a> From<&'a String> for ServiceScope<'a> {
+    fn from(prefix: &'a String) -> Self {
+        Self::from(prefix.as_str())
+    }
+}
+
+/// Create (`true`) or open (`false`, creating when absent).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Create,
+    OpenOrCreate,
+}
+
 /// The publish-subscribe and event services of one sample type, created or opened with
 /// the QoS of its [`ServiceSpec`].
+///
+/// Whoever opens a service checks that it has **exactly** that QoS: iceoryx2 opens a
+/// service whose limits are larger than the ones asked for, so a process that created
+/// `approved_setpoint` with four publisher slots before the pipeline started would
+/// otherwise be opened normally and could publish beside the watchdog. A service with
+/// other settings is an error that names the service, the setting, what it has and what
+/// it must have.
 pub struct SampleService<S: Carried> {
     name: String,
     spec: ServiceSpec,
@@ -107,42 +254,108 @@ pub struct SampleService<S: Carried> {
 }
 
 impl<S: Carried> SampleService<S> {
-    /// Open the services, creating them if they do not exist yet.
-    pub fn open_or_create(node: &Node<Ipc>, prefix: &str) -> Result<Self, PortError> {
-        Self::open_or_create_as(node, prefix, S::SERVICE)
+    /// Open the services, creating them if they do not exist yet, and verify their QoS.
+    pub fn open_or_create<'a>(
+        node: &Node<Ipc>,
+        scope: impl Into<ServiceScope<'a>>,
+    ) -> Result<Self, PortError> {
+        Self::build(node, scope.into(), S::SERVICE, Mode::OpenOrCreate)
+    }
+
+    /// Create the services; an error if they exist already (another pipeline with this
+    /// prefix, or a process that created them first). The supervisor creates every
+    /// service of its pipeline this way before any stage starts.
+    pub fn create<'a>(
+        node: &Node<Ipc>,
+        scope: impl Into<ServiceScope<'a>>,
+    ) -> Result<Self, PortError> {
+        Self::build(node, scope.into(), S::SERVICE, Mode::Create)
     }
 
     /// Open the services of `spec` (not `S`'s own [`Carried::SERVICE`]) for samples of
     /// type `S`, creating them if they do not exist yet: a second stream of the same type,
     /// e.g. [`shared_types::VEHICLE_MOTION_EXTERNAL`], which an external process publishes
     /// and the vehicle stage relays onto `S`'s own service.
-    pub fn open_or_create_as(
+    pub fn open_or_create_as<'a>(
         node: &Node<Ipc>,
-        prefix: &str,
+        scope: impl Into<ServiceScope<'a>>,
         spec: ServiceSpec,
     ) -> Result<Self, PortError> {
-        let name = service_name(&spec, prefix)?;
-        let full = spec.full_name(prefix);
-        let pubsub = node
+        Self::build(node, scope.into(), spec, Mode::OpenOrCreate)
+    }
+
+    /// [`Self::create`] for the services of `spec`.
+    pub fn create_as<'a>(
+        node: &Node<Ipc>,
+        scope: impl Into<ServiceScope<'a>>,
+        spec: ServiceSpec,
+    ) -> Result<Self, PortError> {
+        Self::build(node, scope.into(), spec, Mode::Create)
+    }
+
+    fn build(
+        node: &Node<Ipc>,
+        scope: ServiceScope<'_>,
+        spec: ServiceSpec,
+        mode: Mode,
+    ) -> Result<Self, PortError> {
+        let name = service_name(&spec, scope.prefix)?;
+        let full = spec.full_name(scope.prefix);
+        let publishers = spec.publishers(scope.fault_injection);
+        let pubsub_builder = node
             .service_builder(&name)
             .publish_subscribe::<S>()
-            .max_publishers(spec.max_publishers)
+            .max_publishers(publishers)
             .max_subscribers(spec.max_subscribers)
             .history_size(spec.history_size)
             .subscriber_max_buffer_size(spec.subscriber_buffer_size)
             .enable_safe_overflow(true)
-            .max_nodes(MAX_NODES)
-            .open_or_create()
-            .map_err(|e| PortError::new("cannot open publish-subscribe service", &full, e))?;
-        let event = node
+            .max_nodes(MAX_NODES);
+        let pubsub = match mode {
+            Mode::Create => pubsub_builder.create().map_err(|e| {
+                // Say why: a service with other settings is named by the setting that
+                // differs; one with the same settings is another pipeline's.
+                match Self::build(node, scope, spec, Mode::OpenOrCreate) {
+                    Err(differs) => differs,
+                    Ok(_) => PortError::new(
+                        "cannot create publish-subscribe service",
+                        &full,
+                        format!("{e:?}: it exists already with this pipeline's settings (another pipeline with this prefix is running)"),
+                    ),
+                }
+            }),
+            Mode::OpenOrCreate => pubsub_builder
+                .open_or_create()
+                .map_err(|e| PortError::new("cannot open publish-subscribe service", &full, e)),
+        }?;
+        let event_builder = node
             .service_builder(&name)
             .event()
             .max_notifiers(spec.max_notifiers)
             .max_listeners(spec.max_listeners)
             .event_id_max_value(EVENT_ID_MAX_VALUE)
-            .max_nodes(MAX_NODES)
-            .open_or_create()
-            .map_err(|e| PortError::new("cannot open event service", &full, e))?;
+            .max_nodes(MAX_NODES);
+        let event = match mode {
+            Mode::Create => event_builder
+                .create()
+                .map_err(|e| PortError::new("cannot create event service", &full, e)),
+            Mode::OpenOrCreate => event_builder
+                .open_or_create()
+                .map_err(|e| PortError::new("cannot open event service", &full, e)),
+        }?;
+        let found = FoundQos {
+            max_publishers: pubsub.static_config().max_publishers(),
+            max_subscribers: pubsub.static_config().max_subscribers(),
+            history_size: pubsub.static_config().history_size(),
+            subscriber_buffer_size: pubsub.static_config().subscriber_max_buffer_size(),
+            safe_overflow: pubsub.static_config().has_safe_overflow(),
+            pubsub_max_nodes: pubsub.static_config().max_nodes(),
+            max_notifiers: event.static_config().max_notifiers(),
+            max_listeners: event.static_config().max_listeners(),
+            event_id_max_value: event.static_config().event_id_max_value(),
+            event_max_nodes: event.static_config().max_nodes(),
+        };
+        verify_qos(&full, &found, &expected_qos(&spec, scope.fault_injection))?;
         Ok(Self {
             name: full,
             spec,
@@ -489,5 +702,76 @@ mod tests {
         let other = create_node("ports-intruder").unwrap();
         let reopened = SampleService::<ApprovedSetpoint>::open_or_create(&other, &prefix).unwrap();
         assert!(reopened.publisher().is_err());
+    }
+
+    #[test]
+    fn a_service_created_first_with_other_qos_is_refused_by_name() {
+        quiet_iceoryx2_logging();
+        let node = create_node("ports-qos").unwrap();
+        let prefix = prefix("qos");
+        let spec = <ApprovedSetpoint as Carried>::SERVICE;
+        let name = ServiceName::new(&spec.full_name(&prefix)).unwrap();
+        // A foreign process creates the approved setpoints with four publisher slots and
+        // holds a publisher: iceoryx2 alone would open it for the watchdog as it is.
+        let foreign = node
+            .service_builder(&name)
+            .publish_subscribe::<ApprovedSetpoint>()
+            .max_publishers(4)
+            .max_subscribers(spec.max_subscribers)
+            .history_size(spec.history_size)
+            .subscriber_max_buffer_size(spec.subscriber_buffer_size)
+            .enable_safe_overflow(true)
+            .max_nodes(MAX_NODES)
+            .create()
+            .unwrap();
+        let _held = foreign.publisher_builder().create().unwrap();
+        let err = SampleService::<ApprovedSetpoint>::open_or_create(&node, &prefix)
+            .err()
+            .expect("refused");
+        let text = err.to_string();
+        assert!(text.contains(&spec.full_name(&prefix)), "{text}");
+        assert!(text.contains("max_publishers = 4"), "{text}");
+        assert!(text.contains("needs 1"), "{text}");
+        // The supervisor's create refuses it too (it exists).
+        let err = SampleService::<ApprovedSetpoint>::create(&node, &prefix)
+            .err()
+            .expect("refused");
+        assert!(err.to_string().contains("max_publishers = 4"), "{err}");
+    }
+
+    #[test]
+    fn create_refuses_an_existing_service_and_open_verifies_what_create_made() {
+        quiet_iceoryx2_logging();
+        let node = create_node("ports-create").unwrap();
+        let prefix = prefix("create");
+        let created = SampleService::<VehicleMotion>::create(&node, &prefix).unwrap();
+        assert!(SampleService::<VehicleMotion>::create(&node, &prefix).is_err());
+        let opened = SampleService::<VehicleMotion>::open_or_create(&node, &prefix).unwrap();
+        // One publisher on a production rig's model service.
+        let _first = created.publisher().unwrap();
+        assert!(opened.publisher().is_err(), "a second publisher is refused");
+    }
+
+    #[test]
+    fn a_test_rig_admits_a_second_model_publisher_and_a_production_opener_refuses_it() {
+        quiet_iceoryx2_logging();
+        let node = create_node("ports-fi").unwrap();
+        let prefix = prefix("fi");
+        let test_rig = ServiceScope {
+            prefix: &prefix,
+            fault_injection: true,
+        };
+        let service = SampleService::<VehicleMotion>::create(&node, test_rig).unwrap();
+        let _first = service.publisher().unwrap();
+        let _second = service.publisher().expect("the fault-injection publisher");
+        assert!(service.publisher().is_err(), "no third");
+        let err = SampleService::<VehicleMotion>::open_or_create(&node, &prefix)
+            .err()
+            .expect("a production opener refuses a test rig's service");
+        assert!(err.to_string().contains("max_publishers = 2"), "{err}");
+        // The approved setpoints admit one publisher on a test rig too.
+        let approved = SampleService::<ApprovedSetpoint>::create(&node, test_rig).unwrap();
+        let _watchdog = approved.publisher().unwrap();
+        assert!(approved.publisher().is_err());
     }
 }

@@ -16,6 +16,11 @@ impl ShutdownFlag {
         Ok(Self(flag))
     }
 
+    /// Also set this flag on `signal`.
+    pub fn register_signal(&self, signal: i32) -> std::io::Result<()> {
+        signal_hook::flag::register(signal, Arc::clone(&self.0)).map(|_| ())
+    }
+
     /// A flag not tied to signals (tests, threads).
     pub fn manual() -> Self {
         Self(Arc::new(AtomicBool::new(false)))

@@ -46,6 +46,10 @@ impl ChildSpec {
         }
         args.push("--prefix".into());
         args.push(prefix.into());
+        // The stage arms its own parent-death signal with this pid (after exec, so that
+        // it holds with file capabilities too) and parks before it leaves.
+        args.push("--supervisor-pid".into());
+        args.push(std::process::id().to_string().into());
         Ok(Self {
             name: name.to_string(),
             path: binary(bin_dir, name)?,

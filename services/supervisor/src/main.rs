@@ -16,13 +16,14 @@ use efds_runtime::clock::monotonic_ns;
 use efds_runtime::ports::Node;
 use efds_runtime::ports::{
     cleanup_dead_nodes, create_node, quiet_iceoryx2_logging, Ipc, PassiveSubscriber,
-    SamplePublisher, SampleService,
+    SamplePublisher, SampleService, ServiceScope,
 };
 use efds_runtime::signals::ShutdownFlag;
 use shared_types::{
     ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
     PlatformPose, PlcState, PlcStatus, SampleHeader, StageHeartbeat, StageId, VehicleMotion,
-    WatchdogState, WatchdogStatus,
+    WatchdogState, WatchdogStatus, SUPERVISOR_HEARTBEAT, SUPERVISOR_STAGE_CODE,
+    VEHICLE_MOTION_EXTERNAL,
 };
 
 use children::{Child, ChildSpec};
@@ -65,45 +66,69 @@ fn main() -> ExitCode {
     }
 }
 
-/// The ports the supervisor holds: it creates every service so that they live as long as
-/// the run, and it reads the status of the pipeline on its own 20 ms clock with passive
-/// subscribers (no listener: the 1 ms stages never wake it).
+/// The ports the supervisor holds: it creates every service of the pipeline before any
+/// stage starts (with the QoS of the service table, refusing any that exists already), so
+/// that they live as long as the run and no other process can set them up first; it reads
+/// the status of the pipeline on its own 20 ms clock with passive subscribers (no
+/// listener: the 1 ms stages never wake it), and tells the watchdog it is alive.
 struct Ports {
     _services: Vec<Box<dyn std::any::Any>>,
     operator: SamplePublisher<OperatorCommand>,
     heartbeats: PassiveSubscriber<StageHeartbeat>,
     watchdog: PassiveSubscriber<WatchdogStatus>,
     plc: PassiveSubscriber<PlcStatus>,
+    alive: SamplePublisher<StageHeartbeat>,
+    beats: u64,
 }
 
-fn open_ports(node: &Node<Ipc>, prefix: &str) -> anyhow::Result<Ports> {
-    let operator = SampleService::<OperatorCommand>::open_or_create(node, prefix)?;
-    let heartbeats = SampleService::<StageHeartbeat>::open_or_create(node, prefix)?;
-    let watchdog = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?;
-    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?;
+fn create_services(node: &Node<Ipc>, scope: ServiceScope<'_>) -> anyhow::Result<Ports> {
+    let operator = SampleService::<OperatorCommand>::create(node, scope)?;
+    let heartbeats = SampleService::<StageHeartbeat>::create(node, scope)?;
+    let watchdog = SampleService::<WatchdogStatus>::create(node, scope)?;
+    let plc = SampleService::<PlcStatus>::create(node, scope)?;
+    let alive = SampleService::<StageHeartbeat>::create_as(node, scope, SUPERVISOR_HEARTBEAT)?;
     Ok(Ports {
         operator: operator.publisher()?,
         heartbeats: heartbeats.passive_subscriber()?,
         watchdog: watchdog.passive_subscriber()?,
         plc: plc.passive_subscriber()?,
+        alive: alive.publisher()?,
+        beats: 0,
         _services: vec![
-            Box::new(SampleService::<DriverInput>::open_or_create(node, prefix)?),
-            Box::new(SampleService::<VehicleMotion>::open_or_create(
-                node, prefix,
+            Box::new(SampleService::<DriverInput>::create(node, scope)?),
+            Box::new(SampleService::<VehicleMotion>::create(node, scope)?),
+            Box::new(SampleService::<VehicleMotion>::create_as(
+                node,
+                scope,
+                VEHICLE_MOTION_EXTERNAL,
             )?),
-            Box::new(SampleService::<PlatformPose>::open_or_create(node, prefix)?),
-            Box::new(SampleService::<ActuatorCommand>::open_or_create(
-                node, prefix,
-            )?),
-            Box::new(SampleService::<ApprovedSetpoint>::open_or_create(
-                node, prefix,
-            )?),
+            Box::new(SampleService::<PlatformPose>::create(node, scope)?),
+            Box::new(SampleService::<ActuatorCommand>::create(node, scope)?),
+            Box::new(SampleService::<ApprovedSetpoint>::create(node, scope)?),
             Box::new(operator),
             Box::new(heartbeats),
             Box::new(watchdog),
             Box::new(plc),
+            Box::new(alive),
         ],
     })
+}
+
+impl Ports {
+    /// Tell the watchdog the supervisor is alive (every turn of every supervisor loop).
+    fn beat(&mut self) -> anyhow::Result<()> {
+        self.beats += 1;
+        let now_ns = monotonic_ns();
+        self.alive.publish(StageHeartbeat {
+            header: SampleHeader::for_sample::<StageHeartbeat>(0, now_ns),
+            loops: self.beats,
+            stage: SUPERVISOR_STAGE_CODE,
+            pid: std::process::id(),
+            cpu: -1,
+            ..StageHeartbeat::default()
+        })?;
+        Ok(())
+    }
 }
 
 /// The latest of everything the pipeline reports.
@@ -111,17 +136,35 @@ fn open_ports(node: &Node<Ipc>, prefix: &str) -> anyhow::Result<Ports> {
 struct Observed {
     heartbeats: [Option<StageHeartbeat>; 6],
     heartbeat_seen: [Option<Instant>; 6],
+    /// The pid the supervisor started for each stage (heartbeats from others are ignored).
+    stage_pid: [Option<u32>; 6],
+    /// Heartbeats ignored because they came from another pid.
+    foreign_heartbeats: u64,
     watchdog: Option<WatchdogStatus>,
     plc: Option<PlcStatus>,
 }
 
 impl Observed {
-    fn poll(&mut self, ports: &Ports) -> anyhow::Result<()> {
+    fn poll(&mut self, ports: &mut Ports) -> anyhow::Result<()> {
+        ports.beat()?;
         while let Some(beat) = ports.heartbeats.receive()? {
-            if let Some(slot) = stage_index(beat.stage) {
-                self.heartbeats[slot] = Some(beat);
-                self.heartbeat_seen[slot] = Some(Instant::now());
+            let Some(slot) = stage_index(beat.stage) else {
+                continue;
+            };
+            // Only the process started for that stage speaks for it: a beat with another
+            // pid (a stray or foreign process on the service) is counted and ignored.
+            if self.stage_pid[slot].is_some_and(|pid| pid != beat.pid) {
+                self.foreign_heartbeats += 1;
+                if self.foreign_heartbeats.is_power_of_two() {
+                    eprintln!(
+                        "supervisor: ignored a heartbeat for stage code {} from pid {} (started: pid {:?}); {} ignored so far",
+                        beat.stage, beat.pid, self.stage_pid[slot], self.foreign_heartbeats
+                    );
+                }
+                continue;
             }
+            self.heartbeats[slot] = Some(beat);
+            self.heartbeat_seen[slot] = Some(Instant::now());
         }
         if let Some(status) = ports.watchdog.receive_latest()? {
             self.watchdog = Some(status);
@@ -238,7 +281,10 @@ fn run() -> anyhow::Result<ExitCode> {
     if cleaned > 0 {
         eprintln!("supervisor: cleaned up {cleaned} dead iceoryx2 node(s) of an earlier run");
     }
-    let mut ports = open_ports(&node, &prefix)?;
+    let mut ports = create_services(&node, ServiceScope::of(&config.pipeline)).context(
+        "cannot set up the pipeline's services (is another pipeline with this prefix running? `--prefix` picks another)",
+    )?;
+    ports.beat()?;
     let mut observed = Observed::default();
 
     let started = Instant::now();
@@ -252,10 +298,19 @@ fn run() -> anyhow::Result<ExitCode> {
             }
         }
     }
+    for child in &children {
+        if let Some(slot) = STAGES
+            .iter()
+            .find(|stage| stage.as_str() == child.name)
+            .and_then(|stage| stage_index(stage.code()))
+        {
+            observed.stage_pid[slot] = Some(child.pid);
+        }
+    }
     // Pinned only now: a child inherits its parent's CPU mask and priority.
     let placement = efds_runtime::apply_placement("supervisor", &config.placement.supervisor);
     let mut stop_reason =
-        wait_until_ready(&config, &ports, &mut observed, &mut children, &shutdown)?;
+        wait_until_ready(&config, &mut ports, &mut observed, &mut children, &shutdown)?;
     if stop_reason.is_none() && config.supervisor.auto_start {
         send_operator(&mut ports, OperatorCommandKind::Start)?;
     }
@@ -265,7 +320,7 @@ fn run() -> anyhow::Result<ExitCode> {
     let mut restarts: Vec<RestartReport> = Vec::new();
     while stop_reason.is_none() {
         std::thread::sleep(Duration::from_millis(20));
-        observed.poll(&ports)?;
+        observed.poll(&mut ports)?;
         if shutdown.requested() {
             stop_reason = Some(StopReason::Signal);
         } else if args
@@ -352,7 +407,7 @@ fn run() -> anyhow::Result<ExitCode> {
 
 fn wait_until_ready(
     config: &Config,
-    ports: &Ports,
+    ports: &mut Ports,
     observed: &mut Observed,
     children: &mut [Child],
     shutdown: &ShutdownFlag,
@@ -499,6 +554,7 @@ fn build_report(
         supervisor_placement,
         restarts,
         cpu_latency,
+        foreign_heartbeats: observed.foreign_heartbeats,
     }
 }
 
@@ -572,6 +628,9 @@ fn on_dead_child(
         }
     };
     record.new_pid = Some(child.pid);
+    if let Some(slot) = stage_index(stage.code()) {
+        observed.stage_pid[slot] = Some(child.pid);
+    }
     let deadline = Instant::now() + Duration::from_secs_f64(config.supervisor.startup_timeout_s);
     loop {
         observed.poll(ports)?;

@@ -184,6 +184,9 @@ pub struct RunReport {
     pub restarts: Vec<RestartReport>,
     /// The CPU wake-up latency request.
     pub cpu_latency: CpuLatencyReport,
+    /// Heartbeats ignored because another pid than the one started for that stage sent
+    /// them (a stray or foreign process on the heartbeat service).
+    pub foreign_heartbeats: u64,
 }
 
 impl RunReport {
@@ -332,6 +335,7 @@ impl RunReport {
             "clean": self.clean(),
             "problems": self.problems(),
             "restarts": self.restarts.iter().map(RestartReport::to_json).collect::<Vec<_>>(),
+            "foreign_heartbeats": self.foreign_heartbeats,
             "cpu_dma_latency": self.cpu_latency.to_json(),
             "end_to_end_latency_us": latency,
             "processes": processes,
@@ -418,6 +422,7 @@ mod tests {
                 policy: SchedPolicy::Other,
                 priority: 0,
             },
+            foreign_heartbeats: 0,
             restarts: Vec::new(),
             cpu_latency: CpuLatencyReport {
                 requested_us: 0,

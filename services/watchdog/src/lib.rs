@@ -86,6 +86,18 @@ struct Limits {
     start_plc_tolerance_m: f64,
     plc_status_max_age_ns: u64,
     plc_not_following_ns: u64,
+    supervisor_timeout_ns: u64,
+}
+
+/// What the watchdog knows of the supervisor that started it.
+#[derive(Debug, Clone, Copy)]
+struct SupervisorWatch {
+    /// Publish time of its newest heartbeat, ns.
+    last_beat_ns: Option<u64>,
+    /// When supervision began (the grace before the first beat counts from here), ns.
+    since_ns: u64,
+    /// Its death was noticed (parent-death signal or parent pid).
+    gone: bool,
 }
 
 /// One finding of the command check.
@@ -164,6 +176,8 @@ pub struct Watchdog {
     /// Publish time of the newest driver input seen, ns; `None` before the first (the
     /// driver-input check is armed by it: a replay of recorded motion has no driver).
     driver_input_published_ns: Option<u64>,
+    /// `None` unless a supervisor started this watchdog ([`Self::supervise`]).
+    supervisor: Option<SupervisorWatch>,
 }
 
 /// What the watchdog produced in one step.
@@ -212,6 +226,7 @@ impl Watchdog {
             start_plc_tolerance_m: params.start_plc_tolerance_m,
             plc_status_max_age_ns: (params.plc_status_max_age_ms * 1e6) as u64,
             plc_not_following_ns: (params.plc_not_following_ms * 1e6) as u64,
+            supervisor_timeout_ns: (params.supervisor_timeout_ms * 1e6) as u64,
         };
         let mut axes = [Axis::default(); MAX_ACTUATORS];
         for axis in axes.iter_mut().take(limits.actuator_count) {
@@ -263,7 +278,82 @@ impl Watchdog {
             t_last_transition_ns: 0,
             last_header: SampleHeader::default(),
             driver_input_published_ns: None,
+            supervisor: None,
         })
+    }
+
+    /// A supervisor started this watchdog (at `now_ns`): from now on a supervisor that
+    /// dies ([`Self::note_supervisor_gone`]) or beats no more for
+    /// `watchdog.supervisor_timeout_ms` ([`Self::note_supervisor_beat`]) parks the
+    /// platform (`supervisor-lost`), and no start is accepted until it beats again.
+    pub fn supervise(&mut self, now_ns: u64) {
+        self.supervisor = Some(SupervisorWatch {
+            last_beat_ns: None,
+            since_ns: now_ns,
+            gone: false,
+        });
+    }
+
+    /// A heartbeat of the supervisor, published at `t_publish_ns`.
+    pub fn note_supervisor_beat(&mut self, t_publish_ns: u64) {
+        if let Some(watch) = &mut self.supervisor {
+            watch.last_beat_ns = Some(
+                watch
+                    .last_beat_ns
+                    .map_or(t_publish_ns, |t| t.max(t_publish_ns)),
+            );
+        }
+    }
+
+    /// The supervisor died (its parent-death signal, or the parent pid changed).
+    pub fn note_supervisor_gone(&mut self) {
+        if let Some(watch) = &mut self.supervisor {
+            watch.gone = true;
+        }
+    }
+
+    /// True when the supervisor that started this watchdog is dead, or silent for longer
+    /// than its timeout (a stall of the watchdog itself does not count against it).
+    fn supervisor_lost(&self, now_ns: u64) -> bool {
+        let Some(watch) = &self.supervisor else {
+            return false;
+        };
+        let heard_ns = watch
+            .last_beat_ns
+            .unwrap_or(0)
+            .max(watch.since_ns)
+            .max(self.awake_since_ns);
+        watch.gone || now_ns.saturating_sub(heard_ns) > self.limits.supervisor_timeout_ns
+    }
+
+    /// A lost supervisor parks live motion (and a pending start is refused in
+    /// [`Self::start_allowed`]).
+    fn check_supervisor(&mut self, now_ns: u64) {
+        let live = matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active);
+        if live && self.supervisor_lost(now_ns) {
+            self.transition(
+                now_ns,
+                WatchdogState::Parking,
+                TransitionReason::SupervisorLost,
+            );
+        }
+    }
+
+    /// True when the watchdog may leave after its supervisor died: the supervisor is gone
+    /// and the approved path is at rest where it must be — parked at the middle, or (in
+    /// e-stop, stopped, or holding for a PLC in its own fault) standing still where it
+    /// holds. A fault's path still driving to the middle is not at rest.
+    pub fn may_leave(&self) -> bool {
+        if !self.supervisor.is_some_and(|w| w.gone) {
+            return false;
+        }
+        let still = self.axes[..self.limits.actuator_count]
+            .iter()
+            .all(|axis| axis.velocity_m_s.abs() <= ARRIVED_SPEED_M_S);
+        let holds = matches!(self.state, WatchdogState::EStop | WatchdogState::Stopped)
+            || (self.state == WatchdogState::Fault && self.plc_state() == Some(PlcState::Fault));
+        self.at_middle() && matches!(self.state, WatchdogState::Parked | WatchdogState::Fault)
+            || (holds && still)
     }
 
     /// The attitude the approved strokes make now (forward kinematics).
@@ -407,6 +497,7 @@ impl Watchdog {
         }
         self.apply_queued_operator(now_ns);
         self.check_plc(now_ns);
+        self.check_supervisor(now_ns);
 
         match command {
             Some(command) => self.accept_command(now_ns, command),
@@ -760,6 +851,10 @@ impl Watchdog {
     /// parked with its actual strokes at the middle (when a PLC is known: replays and
     /// benches run without one). Records why not.
     fn start_allowed(&mut self, fresh: bool) -> bool {
+        if self.supervisor_lost(self.last_step_ns.unwrap_or(0)) {
+            self.start_refusal = StartRefusal::SupervisorLost;
+            return false;
+        }
         let plc_state = self.plc_state();
         if let Some(status) = &self.plc {
             if plc_state != Some(PlcState::Parked) {

@@ -14,7 +14,7 @@ use efds_runtime::stats::LoopStats;
 use efds_watchdog::Watchdog;
 use shared_types::{
     ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
-    PlcStatus, StageId, WatchdogStatus,
+    PlcStatus, StageHeartbeat, StageId, WatchdogStatus, SUPERVISOR_HEARTBEAT,
 };
 
 /// The EFDS safety watchdog (started by the supervisor).
@@ -41,6 +41,10 @@ fn run() -> anyhow::Result<()> {
         SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.publisher()?;
     let mut status = SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
+    // The supervisor's own liveness (passive: it never wakes the watchdog).
+    let supervisor =
+        SampleService::<StageHeartbeat>::open_or_create_as(node, prefix, SUPERVISOR_HEARTBEAT)?
+            .passive_subscriber()?;
 
     let config = &context.config;
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
@@ -51,7 +55,11 @@ fn run() -> anyhow::Result<()> {
     let mut unknown_operator_commands = 0u64;
     let mut last_tick = 0;
     let mut slow_steps = 0_u64;
+    if context.supervised() {
+        watchdog.supervise(monotonic_ns());
+    }
     heartbeat.maybe_send(monotonic_ns(), 0, &stats, true)?;
+    let mut supervisor_gone_reported = false;
 
     while !context.shutdown.requested() {
         // Woken by the IK; the 1 ms timeout (rounded up by epoll) is the fallback clock
@@ -78,6 +86,14 @@ fn run() -> anyhow::Result<()> {
         }
         if let Some(latest) = plc.receive_latest()? {
             watchdog.note_plc_status(&latest);
+        }
+        if let Some(beat) = supervisor.receive_latest()? {
+            watchdog.note_supervisor_beat(beat.header.t_publish_ns);
+        }
+        if context.orphaned.requested() && !supervisor_gone_reported {
+            supervisor_gone_reported = true;
+            watchdog.note_supervisor_gone();
+            eprintln!("watchdog: the supervisor is gone: parking, then leaving");
         }
         let mut stepped = false;
         while let Some(command) = commands.receive()? {
@@ -127,6 +143,13 @@ fn run() -> anyhow::Result<()> {
             last_step_ns = now_ns;
         }
         heartbeat.maybe_send(now_ns, last_tick, &stats, false)?;
+        if watchdog.may_leave() {
+            eprintln!(
+                "watchdog: parked ({}) after the supervisor's death: leaving",
+                watchdog.state().as_str()
+            );
+            break;
+        }
     }
     Ok(())
 }

@@ -1128,7 +1128,7 @@ fn active_with_a_driver(driver_stops_at_tick: u64) -> (Watchdog, u64) {
     wd.step(0, Some(OperatorCommandKind::Start), None, None);
     let mut tick = 1;
     while tick < driver_stops_at_tick {
-        if tick % 20 == 0 {
+        if tick.is_multiple_of(20) {
             wd.note_driver_input(&driver_input(tick * PERIOD_NS));
         }
         wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
@@ -1848,4 +1848,225 @@ fn the_path_between_two_setpoints_fits_in_the_time_between_their_stamps() {
     }
     // The case is not vacuous: the path does move (about 0.1 mm per period on the sine).
     assert!(moved_m > 5e-5, "{moved_m}");
+}
+
+/// The documented default of `watchdog.supervisor_timeout_ms` (500 ms), ns.
+const SUPERVISOR_TIMEOUT_NS: u64 = 500_000_000;
+
+/// Drive a supervised watchdog to active with the supervisor beating every 20 ms.
+fn supervised_to_active(wd: &mut Watchdog) -> u64 {
+    wd.supervise(0);
+    wd.note_supervisor_beat(0);
+    wd.step(0, Some(OperatorCommandKind::Start), None, None);
+    let mut tick: u64 = 1;
+    while wd.state() != WatchdogState::Active {
+        if tick.is_multiple_of(20) {
+            wd.note_supervisor_beat(tick * PERIOD_NS);
+        }
+        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+        tick += 1;
+        assert!(tick < 10_000);
+    }
+    tick
+}
+
+#[test]
+fn a_silent_supervisor_parks_the_platform_and_blocks_a_start_until_it_beats_again() {
+    let mut wd = watchdog();
+    let mut tick = supervised_to_active(&mut wd);
+    // The supervisor stops (SIGSTOP) right after a beat at `last_beat`.
+    let last_beat = tick;
+    wd.note_supervisor_beat(last_beat * PERIOD_NS);
+    let mut judge = PathJudge::new();
+    while wd.state() == WatchdogState::Active {
+        tick += 1;
+        let out = wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+        judge.observe(&out.setpoint);
+        assert!(tick < last_beat + 10_000);
+    }
+    // Parks (not a fault) just after the timeout, named by its own reason.
+    let silent_ns = (tick - last_beat) * PERIOD_NS;
+    assert!(
+        silent_ns > SUPERVISOR_TIMEOUT_NS && silent_ns <= SUPERVISOR_TIMEOUT_NS + 2 * PERIOD_NS,
+        "parked after {silent_ns} ns of silence"
+    );
+    assert_eq!(wd.state(), WatchdogState::Parking);
+    let out = wd.step((tick + 1) * PERIOD_NS, None, None, None);
+    judge.observe(&out.setpoint);
+    assert_eq!(out.status.reason, TransitionReason::SupervisorLost.code());
+    tick += 1;
+    while wd.state() != WatchdogState::Parked {
+        tick += 1;
+        let out = wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+        judge.observe(&out.setpoint);
+        assert!(tick < last_beat + 100_000);
+    }
+    judge.assert_within_limits();
+    judge.assert_attitude_within_limits();
+    // Still silent: a start is refused with the reason.
+    tick += 1;
+    wd.step(
+        tick * PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        None,
+        None,
+    );
+    for _ in 0..5 {
+        tick += 1;
+        let out = wd.step(tick * PERIOD_NS, None, Some(&still_command(tick)), None);
+        assert_eq!(
+            out.status.start_refusal,
+            StartRefusal::SupervisorLost.code()
+        );
+    }
+    assert_eq!(wd.state(), WatchdogState::Parked);
+    // Not gone, only silent: the watchdog does not leave.
+    assert!(!wd.may_leave());
+    // The refused start expires while the supervisor is still silent.
+    let expiry_ticks = (WatchdogParams::default().start_request_timeout_ms as u64) + 10;
+    for _ in 0..expiry_ticks {
+        tick += 1;
+        wd.step(tick * PERIOD_NS, None, Some(&still_command(tick)), None);
+    }
+    // The supervisor beats again (SIGCONT): nothing moves by itself, a new start works.
+    tick += 1;
+    wd.note_supervisor_beat(tick * PERIOD_NS);
+    for _ in 0..50 {
+        tick += 1;
+        wd.step(tick * PERIOD_NS, None, Some(&still_command(tick)), None);
+    }
+    assert_eq!(wd.state(), WatchdogState::Parked, "never starts by itself");
+    wd.step(
+        tick * PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        None,
+        None,
+    );
+    for _ in 0..5 {
+        tick += 1;
+        if tick.is_multiple_of(20) {
+            wd.note_supervisor_beat(tick * PERIOD_NS);
+        }
+        wd.step(tick * PERIOD_NS, None, Some(&still_command(tick)), None);
+    }
+    assert_eq!(wd.state(), WatchdogState::SoftStart);
+}
+
+#[test]
+fn a_dead_supervisor_parks_at_once_and_the_watchdog_leaves_only_at_the_middle() {
+    let mut wd = watchdog();
+    let mut tick = supervised_to_active(&mut wd);
+    // Let the sine move the path away from the middle.
+    for _ in 0..300 {
+        tick += 1;
+        if tick.is_multiple_of(20) {
+            wd.note_supervisor_beat(tick * PERIOD_NS);
+        }
+        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+    }
+    assert!(!wd.may_leave(), "the supervisor is alive");
+    wd.note_supervisor_gone();
+    tick += 1;
+    let out = wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+    assert_eq!(wd.state(), WatchdogState::Parking);
+    assert_eq!(out.status.reason, TransitionReason::SupervisorLost.code());
+    let mut judge = PathJudge::new();
+    judge.observe(&out.setpoint);
+    // Upstream stops too (the model stages leave at once): the path parks all the same.
+    let mut left_at = None;
+    for _ in 0..20_000 {
+        tick += 1;
+        let out = wd.step(tick * PERIOD_NS, None, None, None);
+        judge.observe(&out.setpoint);
+        if wd.may_leave() {
+            left_at = Some(out.setpoint);
+            break;
+        }
+    }
+    let last = left_at.expect("the watchdog may leave once parked");
+    judge.assert_within_limits();
+    for s in &last.stroke_m[..3] {
+        assert!(
+            (s - 0.175).abs() <= 1e-4,
+            "left at {s} m, not at the middle"
+        );
+    }
+    assert_eq!(last.mode, SetpointMode::Park.code());
+}
+
+#[test]
+fn a_dead_supervisor_during_a_fault_park_waits_for_the_middle() {
+    let mut wd = watchdog();
+    let mut tick = supervised_to_active(&mut wd);
+    for _ in 0..300 {
+        tick += 1;
+        if tick.is_multiple_of(20) {
+            wd.note_supervisor_beat(tick * PERIOD_NS);
+        }
+        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+    }
+    // A NaN faults (latched), then the supervisor dies while the fault parks.
+    let mut bad = sine_command(tick + 1);
+    bad.stroke_m[0] = f64::NAN;
+    tick += 1;
+    wd.step(tick * PERIOD_NS, None, Some(&bad), None);
+    assert_eq!(wd.state(), WatchdogState::Fault);
+    wd.note_supervisor_gone();
+    tick += 1;
+    wd.step(tick * PERIOD_NS, None, None, None);
+    assert!(
+        !wd.may_leave(),
+        "the fault's path is still on its way to the middle"
+    );
+    let mut steps = 0;
+    while !wd.may_leave() {
+        tick += 1;
+        steps += 1;
+        wd.step(tick * PERIOD_NS, None, None, None);
+        assert!(steps < 20_000);
+    }
+    assert_eq!(wd.state(), WatchdogState::Fault, "the fault stays latched");
+    let pose = wd.approved_pose().unwrap();
+    assert!(pose.roll_rad.abs() < 1e-3 && pose.pitch_rad.abs() < 1e-3);
+}
+
+#[test]
+fn an_unsupervised_watchdog_ignores_the_supervisor_and_never_leaves() {
+    let mut wd = watchdog();
+    let mut tick = run_to_active(&mut wd);
+    wd.note_supervisor_gone();
+    for _ in 0..2_000 {
+        tick += 1;
+        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    assert!(!wd.may_leave());
+}
+
+#[test]
+fn a_stall_of_the_watchdog_itself_is_not_blamed_on_the_supervisor() {
+    let mut wd = watchdog();
+    let tick = supervised_to_active(&mut wd);
+    wd.note_supervisor_beat(tick * PERIOD_NS);
+    // The machine stalls 600 ms (beyond the 500 ms timeout); the supervisor's beats were
+    // stalled with it. When the watchdog wakes, the supervisor gets its full timeout.
+    let resume = tick + 600;
+    wd.step(resume * PERIOD_NS, None, Some(&sine_command(resume)), None);
+    for k in 1..=100 {
+        let t = resume + k;
+        wd.step(t * PERIOD_NS, None, Some(&sine_command(t)), None);
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    // ... but not more: still silent 500 ms after waking, it parks.
+    let mut t = resume + 100;
+    while wd.state() == WatchdogState::Active {
+        t += 1;
+        wd.step(t * PERIOD_NS, None, Some(&sine_command(t)), None);
+        assert!(t < resume + 2_000);
+    }
+    assert!(
+        t > resume + 500 && t <= resume + 502,
+        "parked {} ms after waking",
+        t - resume
+    );
 }

@@ -147,12 +147,14 @@ fn inject<S: Carried>(
     corrupt: impl Fn(&mut S, Fault, u32),
 ) -> anyhow::Result<()> {
     let node = create_node(&format!("fault-publisher-{}", std::process::id()))?;
-    let prefix = config.pipeline.service_prefix.as_str();
+    // A test rig admits one extra publisher on the model services only with
+    // `[pipeline] fault_injection_publishers = true`.
+    let prefix = efds_runtime::ports::ServiceScope::of(&config.pipeline);
     let service = SampleService::<S>::open_or_create(&node, prefix)?;
     let subscriber = service.subscriber()?;
     let mut publisher = service
         .publisher()
-        .context("cannot publish as an extra upstream (the service admits two publishers)")?;
+        .context("cannot publish as an extra upstream (a test rig needs `[pipeline] fault_injection_publishers = true`)")?;
     // The real stream's latest sample is the template (history 1 gives it at once, even
     // when the real publisher is stopped).
     let mut template = None;

@@ -156,7 +156,7 @@ pub fn run_iceoryx2(
     if let Err(err) = cleanup_dead_nodes() {
         eprintln!("latency-bench: warning: {err}");
     }
-    let prefix = config.pipeline.service_prefix.as_str();
+    let prefix = efds_runtime::ports::ServiceScope::of(&config.pipeline);
     let node = create_node(&format!("latency-bench-{}", std::process::id()))?;
     // The observer's ports exist before the stages start, as the supervisor's do; passive
     // (no listener), so that no stage spends a notification on the observer.
