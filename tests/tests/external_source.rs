@@ -86,14 +86,16 @@ fn an_external_python_vehicle_drives_the_platform_and_its_death_parks_it() {
     // The test's own view: the relayed motion and the MCA's pose, polled.
     quiet_iceoryx2_logging();
     let node = create_node(&format!("external-test-{}", std::process::id())).unwrap();
-    let motions = SampleService::<VehicleMotion>::open_or_create(&node, &rig.prefix)
-        .unwrap()
-        .passive_subscriber()
-        .unwrap();
-    let poses = SampleService::<PlatformPose>::open_or_create(&node, &rig.prefix)
-        .unwrap()
-        .passive_subscriber()
-        .unwrap();
+    let motions =
+        SampleService::<VehicleMotion>::open_waiting(&node, &rig.prefix, Duration::from_secs(20))
+            .unwrap()
+            .passive_subscriber()
+            .unwrap();
+    let poses =
+        SampleService::<PlatformPose>::open_waiting(&node, &rig.prefix, Duration::from_secs(20))
+            .unwrap()
+            .passive_subscriber()
+            .unwrap();
 
     let mut model = Command::new(&python)
         .arg(repo.join("python/examples/vehicle_model.py"))

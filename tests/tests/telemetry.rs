@@ -65,14 +65,16 @@ fn drive(format: &str, manoeuvre: &str, send_s: f64, run_s: u64) -> (Value, Seen
     child_pid(supervisor.id(), "input", Duration::from_secs(20)).expect("input started");
     quiet_iceoryx2_logging();
     let node = create_node(&format!("telemetry-probe-{}", std::process::id())).expect("node");
-    let motion = SampleService::<VehicleMotion>::open_or_create(&node, &rig.prefix)
-        .expect("vehicle motion service")
-        .subscriber()
-        .expect("a monitor may subscribe");
-    let pose = SampleService::<PlatformPose>::open_or_create(&node, &rig.prefix)
-        .expect("platform pose service")
-        .subscriber()
-        .expect("a monitor may subscribe");
+    let motion =
+        SampleService::<VehicleMotion>::open_waiting(&node, &rig.prefix, Duration::from_secs(20))
+            .expect("vehicle motion service")
+            .subscriber()
+            .expect("a monitor may subscribe");
+    let pose =
+        SampleService::<PlatformPose>::open_waiting(&node, &rig.prefix, Duration::from_secs(20))
+            .expect("platform pose service")
+            .subscriber()
+            .expect("a monitor may subscribe");
     // The manoeuvres begin 2 s into the stream: start it 3 s before the platform is active.
     std::thread::sleep(Duration::from_secs(ACTIVE_AFTER_S - 3));
     // Samples are placed in time by their own tick deadline, not by when this probe got

@@ -230,10 +230,12 @@ impl<'a> From<&'a String> for ServiceScope<'a> {
     }
 }
 
-/// Create (`true`) or open (`false`, creating when absent).
+/// Create (an error if it exists), open (an error if it does not), or open and create
+/// when absent.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Mode {
     Create,
+    Open,
     OpenOrCreate,
 }
 
@@ -284,6 +286,36 @@ impl<S: Carried> SampleService<S> {
         Self::build(node, scope.into(), spec, Mode::OpenOrCreate)
     }
 
+    /// Open the services of a running pipeline, waiting up to `timeout` for its
+    /// supervisor to create them; never creates them (a monitor or an operator tool that
+    /// created them first would make the supervisor refuse to start). The QoS is
+    /// verified as by [`Self::open_or_create`].
+    pub fn open_waiting<'a>(
+        node: &Node<Ipc>,
+        scope: impl Into<ServiceScope<'a>>,
+        timeout: Duration,
+    ) -> Result<Self, PortError> {
+        let scope = scope.into();
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            match Self::build(node, scope, S::SERVICE, Mode::Open) {
+                Ok(service) => return Ok(service),
+                Err(err) if err.action != "no such service" => return Err(err),
+                Err(err) if std::time::Instant::now() >= deadline => {
+                    return Err(PortError {
+                        detail: format!(
+                            "{} (is the pipeline running? waited {:.1} s for its supervisor to create it)",
+                            err.detail,
+                            timeout.as_secs_f64()
+                        ),
+                        ..err
+                    })
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+    }
+
     /// [`Self::create`] for the services of `spec`.
     pub fn create_as<'a>(
         node: &Node<Ipc>,
@@ -324,6 +356,14 @@ impl<S: Carried> SampleService<S> {
                     ),
                 }
             }),
+            Mode::Open => pubsub_builder.open().map_err(|e| {
+                let action = if matches!(e, iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::DoesNotExist) {
+                    "no such service"
+                } else {
+                    "cannot open publish-subscribe service"
+                };
+                PortError::new(action, &full, e)
+            }),
             Mode::OpenOrCreate => pubsub_builder
                 .open_or_create()
                 .map_err(|e| PortError::new("cannot open publish-subscribe service", &full, e)),
@@ -339,6 +379,18 @@ impl<S: Carried> SampleService<S> {
             Mode::Create => event_builder
                 .create()
                 .map_err(|e| PortError::new("cannot create event service", &full, e)),
+            Mode::Open => event_builder.open().map_err(|e| {
+                // The supervisor creates the event service just after the other one.
+                let action = if matches!(
+                    e,
+                    iceoryx2::service::builder::event::EventOpenError::DoesNotExist
+                ) {
+                    "no such service"
+                } else {
+                    "cannot open event service"
+                };
+                PortError::new(action, &full, e)
+            }),
             Mode::OpenOrCreate => event_builder
                 .open_or_create()
                 .map_err(|e| PortError::new("cannot open event service", &full, e)),
@@ -773,5 +825,23 @@ mod tests {
         let approved = SampleService::<ApprovedSetpoint>::create(&node, test_rig).unwrap();
         let _watchdog = approved.publisher().unwrap();
         assert!(approved.publisher().is_err());
+    }
+
+    #[test]
+    fn a_monitor_waits_for_the_services_and_never_creates_them() {
+        quiet_iceoryx2_logging();
+        let node = create_node("ports-wait-open").unwrap();
+        let prefix = prefix("wait-open");
+        let err =
+            SampleService::<VehicleMotion>::open_waiting(&node, &prefix, Duration::from_millis(60))
+                .err()
+                .expect("nothing to open");
+        assert!(err.to_string().contains("is the pipeline running"), "{err}");
+        // It created nothing: the supervisor's create still succeeds.
+        let created = SampleService::<VehicleMotion>::create(&node, &prefix).unwrap();
+        let opened =
+            SampleService::<VehicleMotion>::open_waiting(&node, &prefix, Duration::from_secs(1))
+                .unwrap();
+        assert_eq!(opened.name(), created.name());
     }
 }

@@ -82,6 +82,10 @@ fn main() -> ExitCode {
     efds_runtime::cli::exit_code("efds-operator", run())
 }
 
+/// How long a command waits for the pipeline's services (the supervisor creates them;
+/// this tool never does, so that it can be started before the supervisor).
+const PIPELINE_WAIT: Duration = Duration::from_secs(10);
+
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     let config = efds_runtime::cli::load_config(args.config.as_deref(), args.prefix.as_deref())?;
@@ -104,10 +108,11 @@ fn run() -> anyhow::Result<()> {
         None => None,
     };
     check_timeout(send.timeout)?;
-    let watchdog =
-        SampleService::<WatchdogStatus>::open_or_create(&node, prefix)?.passive_subscriber()?;
+    let watchdog = SampleService::<WatchdogStatus>::open_waiting(&node, prefix, PIPELINE_WAIT)?
+        .passive_subscriber()?;
     let mut operator =
-        SampleService::<OperatorCommand>::open_or_create(&node, prefix)?.publisher()?;
+        SampleService::<OperatorCommand>::open_waiting(&node, prefix, PIPELINE_WAIT)?
+            .publisher()?;
     operator.publish(OperatorCommand {
         header: SampleHeader::for_sample::<OperatorCommand>(0, monotonic_ns()),
         command: kind.code(),
@@ -204,9 +209,10 @@ fn plc_json(status: Option<&PlcStatus>) -> Value {
 
 fn status(node: &Node<Ipc>, prefix: &str, timeout_s: f64) -> anyhow::Result<()> {
     check_timeout(timeout_s)?;
-    let watchdog =
-        SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
-    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
+    let watchdog = SampleService::<WatchdogStatus>::open_waiting(node, prefix, PIPELINE_WAIT)?
+        .passive_subscriber()?;
+    let plc = SampleService::<PlcStatus>::open_waiting(node, prefix, PIPELINE_WAIT)?
+        .passive_subscriber()?;
     let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
     let (mut w, mut p) = (None, None);
     while Instant::now() < deadline && (w.is_none() || p.is_none()) {
@@ -246,10 +252,12 @@ fn watch(
     let middle_m = config.platform.stroke_middle_m();
     let n = config.platform.actuator_count();
     let watchdog: PassiveSubscriber<WatchdogStatus> =
-        SampleService::<WatchdogStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
-    let approved =
-        SampleService::<ApprovedSetpoint>::open_or_create(node, prefix)?.passive_subscriber()?;
-    let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
+        SampleService::<WatchdogStatus>::open_waiting(node, prefix, PIPELINE_WAIT)?
+            .passive_subscriber()?;
+    let approved = SampleService::<ApprovedSetpoint>::open_waiting(node, prefix, PIPELINE_WAIT)?
+        .passive_subscriber()?;
+    let plc = SampleService::<PlcStatus>::open_waiting(node, prefix, PIPELINE_WAIT)?
+        .passive_subscriber()?;
     let started_ns = monotonic_ns();
     let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
     // The approved path's farthest distance from the middle and its fastest speed, of

@@ -224,7 +224,6 @@ fn run(cli: &Cli) -> anyhow::Result<bool> {
     let expected_windows = usize::try_from(cli.duration.div_ceil(cli.window_s)).unwrap_or(0);
 
     quiet_iceoryx2_logging();
-    let mut observer = Observer::open(&prefix)?;
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop))
@@ -267,6 +266,15 @@ fn run(cli: &Cli) -> anyhow::Result<bool> {
     }
     let mut child = command.spawn().context("cannot start the supervisor")?;
     let supervisor_pid = child.id();
+    // Opened once the supervisor has created the services (it refuses to start on
+    // services that exist already).
+    let mut observer = match Observer::open(&prefix) {
+        Ok(observer) => observer,
+        Err(err) => {
+            let _ = child.kill();
+            return Err(err);
+        }
+    };
     eprintln!(
         "soak: supervisor pid {supervisor_pid}, prefix {prefix}, {} s in windows of {} s, {} busy threads; log {}",
         cli.duration,

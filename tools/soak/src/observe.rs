@@ -59,12 +59,14 @@ pub struct Observer {
 }
 
 impl Observer {
-    /// Open (or create, before the supervisor does) the services under `prefix`.
+    /// Open the services under `prefix`, waiting up to 30 s for the supervisor to create
+    /// them (this never creates them).
     pub fn open(prefix: &str) -> anyhow::Result<Self> {
         let node = create_node(&format!("soak-{}", std::process::id()))?;
-        let plc = SampleService::<PlcStatus>::open_or_create(&node, prefix)?;
-        let heartbeats = SampleService::<StageHeartbeat>::open_or_create(&node, prefix)?;
-        let watchdog = SampleService::<WatchdogStatus>::open_or_create(&node, prefix)?;
+        let wait = std::time::Duration::from_secs(30);
+        let plc = SampleService::<PlcStatus>::open_waiting(&node, prefix, wait)?;
+        let heartbeats = SampleService::<StageHeartbeat>::open_waiting(&node, prefix, wait)?;
+        let watchdog = SampleService::<WatchdogStatus>::open_waiting(&node, prefix, wait)?;
         Ok(Self {
             plc: plc.passive_subscriber()?,
             heartbeats: heartbeats.passive_subscriber()?,
