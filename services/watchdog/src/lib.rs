@@ -166,6 +166,8 @@ pub struct Watchdog {
     /// Since when the watchdog has been running without a gap longer than the freshness
     /// limit (its own stalls do not count against upstream).
     awake_since_ns: u64,
+    /// When a stall of the watchdog's own was last forgiven (`awake_since_ns` moved), ns.
+    last_forgiven_ns: Option<u64>,
     plc_not_following_since_ns: Option<u64>,
     limit_hits: [u64; LIMIT_KIND_SLOTS],
     commands_received: u64,
@@ -270,6 +272,7 @@ impl Watchdog {
             last_step_ns: None,
             last_stamp_ns: None,
             awake_since_ns: 0,
+            last_forgiven_ns: None,
             plc_not_following_since_ns: None,
             limit_hits: [0; LIMIT_KIND_SLOTS],
             commands_received: 0,
@@ -483,9 +486,17 @@ impl Watchdog {
         };
         // If the watchdog itself did not run for longer than the freshness limit (the
         // whole machine stalled), the silence it did not see is not the upstream's fault:
-        // upstream gets the full park-after-stale time from now to deliver.
-        if gap_ns > self.limits.stale_ns {
+        // upstream gets the full park-after-stale time from now to deliver. Forgiven once
+        // per silence only: a stall is forgiven again only after a good command came since
+        // the last forgiveness, so periodic starvation of the watchdog (stalls of 11–49 ms
+        // with a dead upstream) still faults within park-after-stale plus one stall.
+        if gap_ns > self.limits.stale_ns
+            && self
+                .last_forgiven_ns
+                .is_none_or(|forgiven| self.last_good_ns > forgiven)
+        {
             self.awake_since_ns = now_ns;
+            self.last_forgiven_ns = Some(now_ns);
         }
         self.last_step_ns = Some(now_ns);
 

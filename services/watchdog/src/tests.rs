@@ -2070,3 +2070,55 @@ fn a_stall_of_the_watchdog_itself_is_not_blamed_on_the_supervisor() {
         t - resume
     );
 }
+
+#[test]
+fn periodic_starvation_of_the_watchdog_with_a_dead_upstream_still_faults() {
+    let mut wd = watchdog();
+    let dead = run_to_active(&mut wd);
+    // Upstream is dead from `dead` on; the watchdog is starved: it runs for one step,
+    // then stalls for 11 to 49 ms (every stall longer than the 10 ms freshness limit),
+    // again and again.
+    let stalls_ms = [37_u64, 11, 49, 23, 41, 17, 29, 45, 13, 33, 49, 19];
+    let mut t_ms = dead;
+    let mut first_stall_ms = None;
+    let mut fault_ms = None;
+    'run: for round in 0..20 {
+        let stall = stalls_ms[round % stalls_ms.len()];
+        first_stall_ms.get_or_insert(stall);
+        t_ms += stall;
+        for _ in 0..2 {
+            wd.step(t_ms * PERIOD_NS, None, None, None);
+            if wd.state() == WatchdogState::Fault {
+                fault_ms = Some(t_ms);
+                break 'run;
+            }
+            t_ms += 1;
+        }
+    }
+    let fault_ms = fault_ms.expect("faults despite the periodic starvation");
+    assert_eq!(wd.limit_hits(LimitKind::Stale), 1);
+    // The first stall is forgiven (the silence counts from its end); no later one is.
+    let bound_ms = first_stall_ms.unwrap() + 50 + 49 + 2;
+    assert!(
+        fault_ms - dead <= bound_ms,
+        "faulted {} ms after upstream died, bound {bound_ms} ms",
+        fault_ms - dead
+    );
+}
+
+#[test]
+fn a_live_upstream_through_repeated_stalls_of_the_watchdog_stays_active() {
+    let mut wd = watchdog();
+    let mut tick = run_to_active(&mut wd);
+    // Every 30 ms the watchdog stalls for 15 ms; the commands of the stall are stale
+    // when it wakes (refused), fresh ones follow at once: every stall is forgiven anew.
+    for _ in 0..20 {
+        tick += 15;
+        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick - 15)), None);
+        for _ in 0..15 {
+            tick += 1;
+            wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+        }
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+}
