@@ -1,6 +1,6 @@
 //! The last door, over real processes: the watchdog or plc-udp killed mid-drive (the PLC
 //! parks: told by plc-udp, or on its own comm timeout), and a second process that tries to
-//! publish approved setpoints beside the watchdog.
+//! publish approved setpoints beside the watchdog (or actuator commands beside the IK).
 
 mod link_support;
 
@@ -11,7 +11,7 @@ use efds_system_tests::{child_pid, read_json, TestRig};
 use link_support::{
     assert_plc_parked_safely, load_config, print_matrix_row, signal, REACTION_MARGIN_S,
 };
-use shared_types::ApprovedSetpoint;
+use shared_types::{ActuatorCommand, ApprovedSetpoint};
 
 /// Start a supervisor for 30 s, wait for `victim` and the drive to be active (soft start
 /// 3 s: 5 s after input started), SIGKILL it, and return the output and the report.
@@ -148,6 +148,15 @@ fn a_second_process_cannot_publish_approved_setpoints() {
     eprintln!("refused: {message}");
     assert!(message.contains("publisher"), "{message}");
     drop(refused);
+    // On a production rig the IK's actuator commands admit one publisher too: no second
+    // upstream beside the IK (the fault-injection tests need a test rig for theirs).
+    let commands = SampleService::<ActuatorCommand>::open_or_create(&node, &rig.prefix)
+        .expect("a monitor may open the actuator commands");
+    match commands.publisher() {
+        Ok(_) => panic!("a second publisher of actuator commands was created"),
+        Err(err) => eprintln!("refused on actuator_command: {err}"),
+    }
+    drop(commands);
     drop(subscriber);
     drop(service);
     drop(node);

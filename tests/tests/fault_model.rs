@@ -326,6 +326,12 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
         // Gross breaches fault at the first bad command; mild ones that persist after
         // `persistent_breach_commands` commands (1 ms each).
         let persistent_s = f64::from(config.watchdog.persistent_breach_commands) * 1e-3;
+        // A drift breaches only when it has crept past the limit: within the injection.
+        let detect_limit_s = if *fault == "drift-tilt" {
+            f64::from(count) * 1e-3
+        } else {
+            persistent_s
+        };
         check_case(
             &rig,
             &format!(
@@ -340,7 +346,7 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
             t_inject_ns,
             &["fault"],
             kinds,
-            persistent_s,
+            detect_limit_s,
         );
         // A replacing publisher is an ordinary process: on a loaded machine its stream
         // may pause beyond park_after_stale (50 ms) before a persistent breach has
@@ -403,6 +409,18 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
             report["watchdog"]
         );
     }
+    if gross.iter().any(|(fault, _, _)| *fault == "future-step") {
+        // The future origin itself was seen and counted (the report's `faults` are the
+        // watchdog's limit hits by kind).
+        assert!(
+            report["watchdog"]["faults"]["future-origin"]
+                .as_u64()
+                .unwrap_or(0)
+                >= 1,
+            "future origin not counted: {}",
+            report["watchdog"]
+        );
+    }
     check_report(&format!("buggy {service}"), &report);
 }
 
@@ -419,6 +437,13 @@ fn a_buggy_extra_publisher_of_actuator_commands_never_reaches_the_plc() {
             // may be the tilt its strokes make or the pose they contradict.
             ("huge-step", &["spike", "tilt", "pose-mismatch"], 1),
             ("out-of-range", &["stroke"], 1),
+            // The same step stamped 50 ms in the future: the future origin buys no larger
+            // step (counted as future-origin; the jump faults as above).
+            (
+                "future-step",
+                &["spike", "tilt", "pose-mismatch", "future-origin"],
+                1,
+            ),
         ],
     );
 }
@@ -438,6 +463,20 @@ fn a_publisher_replacing_the_ik_that_tilts_the_strokes_apart_never_tilts_the_pla
             &["pose-mismatch", "tilt-rate", "tilt", "stroke-acceleration"],
             300,
         )],
+    );
+}
+
+/// A publisher replacing the IK whose strokes drift apart slowly (40 mm/s each, ~3.8 °/s
+/// of roll, within every rate limit) and whose commands report exactly the pose and rates
+/// those strokes make: nothing but the tilt itself is wrong once it creeps past 7°. The
+/// watchdog refuses the commands beyond the limit (its path holds within it) and faults
+/// on the tilt when that persists; plc-sim's own kinematics sees no tilt violation.
+#[test]
+fn a_consistent_command_drifting_past_the_tilt_limit_never_tilts_the_platform() {
+    buggy_upstream(
+        "actuator-command",
+        Some("ik"),
+        &[("drift-tilt", &["tilt"], 3000)],
     );
 }
 

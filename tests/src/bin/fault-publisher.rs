@@ -35,6 +35,13 @@ enum Fault {
     /// speed limit, velocities to match) while the pose and rates stay those of the last
     /// real command: the foreign publisher of the safety review, ~85 °/s of roll.
     TiltApart,
+    /// Actuator commands only: strokes 2 and 3 drift apart slowly (40 mm/s each, ~3.8 °/s of roll) and the
+    /// command reports exactly the pose and rates its strokes make (forward kinematics):
+    /// a consistent-looking command that creeps past the 7° tilt limit.
+    DriftTilt,
+    /// Actuator commands only: a +100 mm step on one actuator whose origin time lies
+    /// 50 ms in the future (a foreign or broken clock that would make it look fresh).
+    FutureStep,
 }
 
 /// Send corrupted samples on a model output service.
@@ -86,6 +93,10 @@ const STALE_BY_NS: u64 = 100_000_000;
 const TILT_APART_SPEED_M_S: f64 = 0.9;
 /// How many ticks a backwards sample goes back.
 const BACKWARDS_TICKS: u64 = 50;
+/// Stroke speed of each of the two actuators of the drifting tilt, m/s.
+const DRIFT_SPEED_M_S: f64 = 0.04;
+/// How far in the future the future-step sample's origin is, ns.
+const FUTURE_BY_NS: u64 = 50_000_000;
 
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
@@ -95,6 +106,9 @@ fn run() -> anyhow::Result<()> {
     let config = efds_runtime::cli::load_config(args.config.as_deref(), None)?;
     quiet_iceoryx2_logging();
     let stroke_max_m = config.platform.stroke_max_m;
+    let fk = std::cell::RefCell::new(
+        efds_ik::Ik::new(&config.platform).context("no kinematics for the configured rig")?,
+    );
     match args.service {
         Target::ActuatorCommand => inject::<ActuatorCommand>(&config, &args, |c, fault, k| {
             match fault {
@@ -115,6 +129,38 @@ fn run() -> anyhow::Result<()> {
                     c.stroke_m[0] += if c.stroke_m[0] > middle { -0.1 } else { 0.1 };
                 }
                 Fault::OutOfRange => c.stroke_m[1] = stroke_max_m + 0.01,
+                Fault::DriftTilt => {
+                    let apart_m = DRIFT_SPEED_M_S * 1e-3 * f64::from(k + 1);
+                    c.stroke_m[1] += apart_m;
+                    c.stroke_m[2] -= apart_m;
+                    c.stroke_velocity_m_s[0] = 0.0;
+                    c.stroke_velocity_m_s[1] = DRIFT_SPEED_M_S;
+                    c.stroke_velocity_m_s[2] = -DRIFT_SPEED_M_S;
+                    let n = c.actuator_count as usize;
+                    // The pose its strokes make, and the rates from 1 ms ahead.
+                    if let (Ok(now), Ok(ahead)) = (
+                        fk.borrow_mut().forward(&c.stroke_m[..n]),
+                        fk.borrow_mut().forward(
+                            &[
+                                c.stroke_m[0],
+                                c.stroke_m[1] + DRIFT_SPEED_M_S * 1e-3,
+                                c.stroke_m[2] - DRIFT_SPEED_M_S * 1e-3,
+                            ][..n],
+                        ),
+                    ) {
+                        c.pose = now.pose;
+                        c.rate = shared_types::PoseRate6 {
+                            roll_rad_s: (ahead.pose.roll_rad - now.pose.roll_rad) * 1e3,
+                            pitch_rad_s: (ahead.pose.pitch_rad - now.pose.pitch_rad) * 1e3,
+                            heave_m_s: (ahead.pose.heave_m - now.pose.heave_m) * 1e3,
+                            ..shared_types::PoseRate6::default()
+                        };
+                    }
+                }
+                Fault::FutureStep => {
+                    let middle = 0.5 * stroke_max_m;
+                    c.stroke_m[0] += if c.stroke_m[0] > middle { -0.1 } else { 0.1 };
+                }
                 Fault::Stale | Fault::Backwards => {}
             }
         }),
@@ -126,7 +172,11 @@ fn run() -> anyhow::Result<()> {
             Fault::HugeStep => p.pose.roll_rad += 5.0_f64.to_radians().copysign(-p.pose.roll_rad),
             // 20° roll: beyond the rig's ±7° and its stroke.
             Fault::OutOfRange => p.pose.roll_rad = 20.0_f64.to_radians(),
-            Fault::Stale | Fault::Backwards | Fault::TiltApart => {}
+            Fault::Stale
+            | Fault::Backwards
+            | Fault::TiltApart
+            | Fault::DriftTilt
+            | Fault::FutureStep => {}
         }),
         Target::VehicleMotion => {
             inject::<VehicleMotion>(&config, &args, |m, fault, _| match fault {
@@ -135,7 +185,11 @@ fn run() -> anyhow::Result<()> {
                 Fault::NegInf => m.specific_force_head_m_s2[1] = f64::NEG_INFINITY,
                 Fault::HugeStep => m.specific_force_head_m_s2[0] += 50.0,
                 Fault::OutOfRange => m.specific_force_head_m_s2[1] = 1.0e6,
-                Fault::Stale | Fault::Backwards | Fault::TiltApart => {}
+                Fault::Stale
+                | Fault::Backwards
+                | Fault::TiltApart
+                | Fault::DriftTilt
+                | Fault::FutureStep => {}
             })
         }
     }
@@ -188,7 +242,7 @@ fn inject<S: Carried>(
         }
         // Tilt-apart keeps the stroke template of the first sample (the real stream is
         // replaced); the other faults corrupt the newest real sample.
-        let mut sample = if args.fault == Fault::TiltApart {
+        let mut sample = if matches!(args.fault, Fault::TiltApart | Fault::DriftTilt) {
             first_template
         } else {
             template
@@ -199,6 +253,7 @@ fn inject<S: Carried>(
         let (tick, origin_ns) = match args.fault {
             Fault::Stale => (tick, now_ns.saturating_sub(STALE_BY_NS)),
             Fault::Backwards => (template_tick.saturating_sub(BACKWARDS_TICKS), now_ns),
+            Fault::FutureStep => (tick, now_ns + FUTURE_BY_NS),
             _ => (tick, now_ns),
         };
         *sample.header_mut() = SampleHeader::for_sample::<S>(tick, origin_ns);
