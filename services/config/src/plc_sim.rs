@@ -62,6 +62,27 @@ pub struct PlcSimParams in "plc_sim" |s| {
     /// Test event: a drive fault (state fault, fault bit 16) this long after plc-sim
     /// started, s (negative: never). Only the host's reset datagram clears it.
     drive_fault_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
+    /// Test event: from this long after plc-sim started (s, negative: never) and for
+    /// `event_duration_s`, the status datagram is frozen: the last one before is sent
+    /// again, byte for byte (same status sequence).
+    status_freeze_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
+    /// Test event: from this time (s, negative: never) and for `event_duration_s`, an old
+    /// status datagram (32 periods old) is replayed after each real one.
+    status_replay_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
+    /// Test event: from this time (s, negative: never) and for `event_duration_s`, a
+    /// well-formed status claiming parked at the middle, with the next status sequence,
+    /// is sent from the PLC's own address after each real one (a spoofer).
+    status_spoof_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
+    /// Test event: from this time (s, negative: never) and for `event_duration_s`, park
+    /// datagrams are taken as hold: the PLC keeps its position instead of parking.
+    ignore_park_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
+    /// Test event: a power cycle this long after plc-sim started, s (negative: never):
+    /// state off, the status sequence starts again at 1, the setpoint sequence is
+    /// forgotten, the actuators stay where they are, and active setpoints are refused
+    /// until a park (fault bit 3, latched like the comm timeout).
+    power_cycle_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);
+    /// How long the status freeze, replay, spoof and ignore-park events last, s.
+    event_duration_s: f64 = 1.0, above(0.0, 86_400.0);
     /// Link impairments for fault-injection tests (`[plc_sim.impairments]`); off by default.
     impairments: ImpairmentParams = ImpairmentParams::default();
 }

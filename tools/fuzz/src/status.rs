@@ -73,6 +73,7 @@ impl StatusTarget {
                 rng.gen()
             },
             actual_stroke_m,
+            status_sequence: bytes::word32(rng),
         };
         let mut out = [0_u8; STATUS_LEN];
         encode_status(&status, &mut out);
@@ -153,7 +154,7 @@ fn expected_error(input: &[u8]) -> Option<DecodeError> {
 }
 
 /// The fields of an accepted datagram agree with its bytes, and plc-sim's encoder gives
-/// back the same bytes with the reserved word zeroed.
+/// back the same bytes (offset 40 is the status sequence).
 fn check_accepted(input: &[u8], frame: &StatusFrame) -> Result<(), String> {
     let state_word = u16_at(input, 6);
     if frame.state.code() != u32::from(state_word) {
@@ -186,16 +187,20 @@ fn check_accepted(input: &[u8], frame: &StatusFrame) -> Result<(), String> {
         last_accepted_sequence: frame.last_accepted_sequence,
         fault_bits: frame.fault_bits,
         actual_stroke_m: frame.actual_stroke_m,
+        status_sequence: frame.status_sequence,
     };
+    if frame.status_sequence != u32_at(input, 40) {
+        return Err(format!(
+            "status sequence {} decoded as {}",
+            u32_at(input, 40),
+            frame.status_sequence
+        ));
+    }
     let mut again = [0_u8; STATUS_LEN];
     encode_status(&status, &mut again);
-    let mut canonical = [0_u8; STATUS_LEN];
-    canonical.copy_from_slice(input);
-    put_u32(&mut canonical, 40, 0);
-    reseal(&mut canonical);
-    if again != canonical {
+    if again != input {
         return Err(format!(
-            "re-encoded {again:02x?} differs from the input (reserved zeroed) {canonical:02x?}"
+            "re-encoded {again:02x?} differs from the input {input:02x?}"
         ));
     }
     Ok(())

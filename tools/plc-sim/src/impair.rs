@@ -474,6 +474,7 @@ mod tests {
                 last_accepted_sequence: 7,
                 fault_bits: 0,
                 actual_stroke_m: [0.175; 6],
+                status_sequence: 3,
             },
             &mut status,
         );

@@ -32,7 +32,7 @@ pub use impair::{Impairer, ImpairmentCounts};
 pub use serve::{serve, serve_with_log, ExitReason, ServeOutcome, ShellCounters};
 pub use sim::{
     Disposition, ParkCause, ParkingRecord, PlcSim, SequenceError, SettingsError, SimReport,
-    SimSettings, Violation, ViolationKind, WireFormat,
+    SimSettings, StatusEventCounts, Violation, ViolationKind, WireFormat,
 };
 
 #[cfg(test)]

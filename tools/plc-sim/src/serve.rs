@@ -127,6 +127,7 @@ pub fn serve_with_log(
     };
     let mut receive_buffer = [0_u8; RECEIVE_BUFFER_LEN];
     let mut status_buffer = [0_u8; STATUS_LEN];
+    let mut status_datagrams = [[0_u8; STATUS_LEN]; 2];
     // The link between host and PLC, perfect unless `[plc_sim.impairments]` says otherwise.
     let mut impairer = Impairer::new(&sim.settings().params.impairments);
     let mut garbage_buffer = [0_u8; STATUS_LEN];
@@ -229,11 +230,18 @@ pub fn serve_with_log(
                 sim.on_datagram(d);
             });
             steps += 1;
-            if sim.step() && impairer.pass_status(steps) {
-                sim.encode_status(&mut status_buffer);
-                match socket.send_to(&status_buffer, reply_to) {
-                    Ok(_) => counters.status_sent += 1,
-                    Err(_) => counters.status_send_errors += 1,
+            if sim.step() {
+                // The real status (or the frozen one), then a replayed or spoofed one
+                // while those test events last; a lost status loses only the real one.
+                let count = sim.next_status_datagrams(&mut status_datagrams);
+                for (index, datagram) in status_datagrams.iter().take(count).enumerate() {
+                    if index == 0 && !impairer.pass_status(steps) {
+                        continue;
+                    }
+                    match socket.send_to(datagram, reply_to) {
+                        Ok(_) => counters.status_sent += 1,
+                        Err(_) => counters.status_send_errors += 1,
+                    }
                 }
             }
             if impairer.garbage_due(steps) {

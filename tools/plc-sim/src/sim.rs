@@ -57,6 +57,9 @@ pub mod fault_bits {
     pub const SETPOINT_REFUSED: u32 = 1 << 1;
     /// A speed, acceleration or jump violation was seen since start (latched).
     pub const LIMIT_VIOLATION: u32 = 1 << 2;
+    /// Powered up (the `power_cycle_at_s` test event); latched like [`COMM_TIMEOUT`]:
+    /// active setpoints are refused until a park datagram acknowledges it.
+    pub const POWERED_UP: u32 = 1 << 3;
     /// A drive fault (the `drive_fault_at_s` test event); state fault until a reset.
     pub const DRIVE_FAULT: u32 = 1 << 16;
 }
@@ -87,6 +90,25 @@ struct Counters {
     refused_in_own_stop: u64,
     mode_changes: u64,
     state_changes: u64,
+    events: StatusEventCounts,
+}
+
+/// Status datagrams kept for the replay test event: the oldest is 32 periods old.
+const REPLAY_RING: usize = 32;
+
+/// What the status and park test events did (`plc_sim.status_freeze_at_s` etc.).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StatusEventCounts {
+    /// Status datagrams sent frozen (the same bytes as the last real one).
+    pub status_frozen: u64,
+    /// Old status datagrams replayed.
+    pub status_replayed: u64,
+    /// Spoofed status datagrams sent.
+    pub status_spoofed: u64,
+    /// Park datagrams taken as hold.
+    pub parks_ignored: u64,
+    /// Power cycles.
+    pub power_cycles: u64,
 }
 
 /// The simulated PLC.
@@ -119,6 +141,14 @@ pub struct PlcSim {
     counters: Counters,
     first_violations: Vec<Violation>,
     last_parking: Option<ParkingRecord>,
+    /// The status sequence of the last status datagram sent (0: none yet).
+    status_sequence: u32,
+    /// The last status datagrams sent, oldest first once full (for the replay event).
+    status_ring: [[u8; STATUS_LEN]; REPLAY_RING],
+    status_ring_next: usize,
+    status_ring_len: usize,
+    /// The datagram repeated while the freeze event lasts.
+    frozen_status: Option<[u8; STATUS_LEN]>,
 }
 
 impl PlcSim {
@@ -185,6 +215,11 @@ impl PlcSim {
             counters: Counters::default(),
             first_violations: Vec::with_capacity(FIRST_VIOLATIONS_KEPT),
             last_parking: None,
+            status_sequence: 0,
+            status_ring: [[0; STATUS_LEN]; REPLAY_RING],
+            status_ring_next: 0,
+            status_ring_len: 0,
+            frozen_status: None,
         })
     }
 
@@ -265,12 +300,109 @@ impl PlcSim {
             last_accepted_sequence: self.last_accepted_sequence,
             fault_bits: self.fault_bits,
             actual_stroke_m,
+            status_sequence: self.status_sequence,
         }
     }
 
-    /// Encode the current status datagram into `out`.
+    /// Encode the current status datagram into `out` (with the status sequence of the
+    /// last one sent; [`Self::next_status_datagrams`] advances it).
     pub fn encode_status(&self, out: &mut [u8; STATUS_LEN]) {
         wire::encode_status(&self.status(), out);
+    }
+
+    /// What the status and park test events did so far.
+    pub fn status_events(&self) -> StatusEventCounts {
+        self.counters.events
+    }
+
+    /// True while the test event that starts at `at_s` lasts (`event_duration_s`).
+    fn event_on(&self, at_s: f64) -> bool {
+        let now_s = self.sim_time_s();
+        at_s >= 0.0 && now_s >= at_s && now_s < at_s + self.settings.params.event_duration_s
+    }
+
+    /// The status datagrams due now (call when [`Self::step`] says one is due): the real
+    /// one with the next status sequence (or, while the freeze event lasts, the last one
+    /// again), then, during the replay or spoof events, one more. Returns how many of
+    /// `out` to send, in order.
+    pub fn next_status_datagrams(&mut self, out: &mut [[u8; STATUS_LEN]; 2]) -> usize {
+        let params = &self.settings.params;
+        let (freeze_at_s, replay_at_s, spoof_at_s) = (
+            params.status_freeze_at_s,
+            params.status_replay_at_s,
+            params.status_spoof_at_s,
+        );
+        if self.event_on(freeze_at_s) && self.status_ring_len > 0 {
+            let last = (self.status_ring_next + REPLAY_RING - 1) % REPLAY_RING;
+            let frozen = *self.frozen_status.get_or_insert(self.status_ring[last]);
+            out[0] = frozen;
+            self.counters.events.status_frozen += 1;
+            return 1;
+        }
+        self.frozen_status = None;
+        self.status_sequence = self.status_sequence.wrapping_add(1);
+        let mut real = [0; STATUS_LEN];
+        self.encode_status(&mut real);
+        out[0] = real;
+        let oldest = if self.status_ring_len == REPLAY_RING {
+            Some(self.status_ring[self.status_ring_next])
+        } else {
+            None
+        };
+        self.status_ring[self.status_ring_next] = real;
+        self.status_ring_next = (self.status_ring_next + 1) % REPLAY_RING;
+        self.status_ring_len = (self.status_ring_len + 1).min(REPLAY_RING);
+        if self.event_on(replay_at_s) {
+            if let Some(old) = oldest {
+                out[1] = old;
+                self.counters.events.status_replayed += 1;
+                return 2;
+            }
+        }
+        if self.event_on(spoof_at_s) {
+            let mut spoof = self.status();
+            spoof.state = State::Parked;
+            spoof.fault_bits = 0;
+            spoof.status_sequence = self.status_sequence.wrapping_add(1);
+            for slot in spoof
+                .actual_stroke_m
+                .iter_mut()
+                .take(self.settings.actuator_count)
+            {
+                *slot = self.middle_m;
+            }
+            wire::encode_status(&spoof, &mut out[1]);
+            self.counters.events.status_spoofed += 1;
+            return 2;
+        }
+        1
+    }
+
+    /// The power cycle test event: off, status sequence from 1, the setpoint sequence
+    /// forgotten, actuators where they are, active refused until a park.
+    fn power_cycle(&mut self) {
+        self.counters.events.power_cycles += 1;
+        self.history.clear();
+        self.holding = false;
+        for actuator in self.actuators.iter_mut() {
+            actuator.velocity_m_s = 0.0;
+        }
+        self.status_sequence = 0;
+        self.status_ring_len = 0;
+        self.status_ring_next = 0;
+        self.last_sequence = None;
+        self.last_accepted_sequence = 0;
+        self.fault_bits = fault_bits::POWERED_UP;
+        self.set_state(State::Off);
+    }
+
+    /// True while park datagrams are taken as hold (the ignore-park test event); counts.
+    pub(crate) fn ignoring_park(&mut self) -> bool {
+        let on = self.event_on(self.settings.params.ignore_park_at_s);
+        if on {
+            self.counters.events.parks_ignored += 1;
+        }
+        on
     }
 
     /// Advance the simulation by one step ([`STEP_NS`]); returns whether a status
@@ -299,6 +431,9 @@ impl PlcSim {
             }
             self.fault_bits |= fault_bits::DRIVE_FAULT;
             self.set_state(State::Fault);
+        }
+        if due(self.settings.params.power_cycle_at_s) {
+            self.power_cycle();
         }
         if self.state == State::Active
             && self.steps - self.last_accepted_step >= self.comm_timeout_steps
@@ -378,7 +513,7 @@ impl PlcSim {
                 self.last_accepted_step = self.steps;
                 self.last_accepted_sequence = setpoint.sequence.unwrap_or(0);
                 if setpoint.mode == Mode::Park || self.settings.format == WireFormat::Bare {
-                    self.fault_bits &= !fault_bits::COMM_TIMEOUT;
+                    self.fault_bits &= !(fault_bits::COMM_TIMEOUT | fault_bits::POWERED_UP);
                 }
             }
             Disposition::Dropped | Disposition::Malformed(_) => self.counters.dropped += 1,

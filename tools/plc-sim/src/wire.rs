@@ -298,6 +298,8 @@ pub struct Status {
     pub fault_bits: u32,
     /// Actual strokes, m; slots past the rig's count 0.
     pub actual_stroke_m: [f64; SLOTS],
+    /// +1 per status datagram sent, from 1 after power-up (offset 40; 0 = none yet).
+    pub status_sequence: u32,
 }
 
 /// A stroke in metres as wire units, rounded to the nearest 0.01 mm (saturating; the
@@ -327,7 +329,11 @@ pub fn encode_status(status: &Status, out: &mut [u8; STATUS_LEN]) {
             &m_to_units(stroke_m).to_le_bytes(),
         );
     }
-    put(&mut fields, &mut cursor, &0_u32.to_le_bytes());
+    put(
+        &mut fields,
+        &mut cursor,
+        &status.status_sequence.to_le_bytes(),
+    );
     let crc = crc32_ieee(fields.get(..cursor).unwrap_or(&[]));
     put(&mut fields, &mut cursor, &crc.to_le_bytes());
     *out = fields;
@@ -460,6 +466,7 @@ mod tests {
             last_accepted_sequence: 0x0A0B_0C0D,
             fault_bits: 5,
             actual_stroke_m: [0.175, -0.001, 0.35, 0.0, 0.0, 0.0],
+            status_sequence: 0,
         };
         let mut out = [0_u8; STATUS_LEN];
         encode_status(&status, &mut out);

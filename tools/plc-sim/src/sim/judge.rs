@@ -84,6 +84,17 @@ impl PlcSim {
                 if matches!(self.state, State::EStop | State::Fault) {
                     return self.refuse_in_stop(setpoint, Mode::Park);
                 }
+                if self.state == State::Active && self.ignoring_park() {
+                    // The ignore-park test event: a PLC that holds where it is.
+                    self.history.clear();
+                    if !self.holding {
+                        for (target, actuator) in self.target_m.iter_mut().zip(self.actuators) {
+                            *target = actuator.stroke_m;
+                        }
+                    }
+                    self.holding = true;
+                    return Disposition::Accepted;
+                }
                 if !matches!(self.state, State::Parked | State::Parking) {
                     self.start_parking(ParkCause::ParkCommand);
                 }
@@ -134,7 +145,8 @@ impl PlcSim {
         // until the host has acknowledged with park: the host's setpoints may come from
         // wherever its path was, far from where the PLC parked to. (The bare format has no
         // park to acknowledge with: there the next setpoint resumes, judged for a jump.)
-        if self.fault_bits & fault_bits::COMM_TIMEOUT != 0 && self.settings.format == WireFormat::V1
+        if self.fault_bits & (fault_bits::COMM_TIMEOUT | fault_bits::POWERED_UP) != 0
+            && self.settings.format == WireFormat::V1
         {
             self.counters.refused_after_timeout += 1;
             return refuse(self);

@@ -76,6 +76,7 @@ impl PlcSim {
             mode_changes: counters.mode_changes,
             state_changes: counters.state_changes,
             last_parking: self.last_parking,
+            status_events: counters.events,
         }
     }
 }
@@ -134,4 +135,6 @@ pub struct SimReport {
     pub state_changes: u64,
     /// The last parking (None: it never parked).
     pub last_parking: Option<ParkingRecord>,
+    /// What the status and park test events did.
+    pub status_events: StatusEventCounts,
 }

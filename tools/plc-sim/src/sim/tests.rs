@@ -646,3 +646,181 @@ fn the_report_reads_back_and_a_missing_count_is_an_error() {
     let err = serde_json::from_value::<SimReport>(unknown).unwrap_err();
     assert!(err.to_string().contains("warp-speed"), "{err}");
 }
+
+fn with_params(edit: impl FnOnce(&mut PlcSimParams)) -> PlcSim {
+    let mut settings = settings();
+    edit(&mut settings.params);
+    PlcSim::new(settings).unwrap()
+}
+
+/// Run `steps` steps, feeding the active setpoint `sequence, units` each step, and return
+/// the status datagrams sent (each as its fields and status sequence).
+fn run_collecting(
+    sim: &mut PlcSim,
+    sequence: &mut u32,
+    steps: u32,
+    mode: Mode,
+) -> Vec<(StatusFieldsSeq, usize)> {
+    let mut sent = Vec::new();
+    let mut out = [[0_u8; STATUS_LEN]; 2];
+    for _ in 0..steps {
+        *sequence += 1;
+        sim.on_datagram(&of_mode(mode, *sequence));
+        if sim.step() {
+            let count = sim.next_status_datagrams(&mut out);
+            for (index, datagram) in out.iter().take(count).enumerate() {
+                let fields = status_fields(datagram);
+                assert!(fields.crc_ok, "every status is well-formed");
+                sent.push((
+                    StatusFieldsSeq {
+                        state: fields.state,
+                        sequence: u32::from_le_bytes(datagram[40..44].try_into().unwrap()),
+                        strokes: fields.stroke_units,
+                    },
+                    index,
+                ));
+            }
+        }
+    }
+    sent
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct StatusFieldsSeq {
+    state: u16,
+    sequence: u32,
+    strokes: [i32; 6],
+}
+
+/// The status sequence (offset 40) counts from 1, +1 per status datagram.
+#[test]
+fn the_status_sequence_counts_every_status_from_one() {
+    let mut sim = sim();
+    let mut sequence = 0;
+    let sent = run_collecting(&mut sim, &mut sequence, 100, Mode::Hold);
+    let sequences: Vec<u32> = sent.iter().map(|(f, _)| f.sequence).collect();
+    assert_eq!(sequences, (1..=10).collect::<Vec<_>>());
+}
+
+/// Table: the status test events, 1 s at 0.5 s (statuses every 10 ms): freeze repeats the
+/// last datagram byte for byte; replay sends a 32-periods-old one after each real one;
+/// spoof sends "parked at the middle" with the next sequence after each real one.
+#[test]
+fn the_status_events_freeze_replay_and_spoof() {
+    let at = 0.5;
+    // Freeze: from 0.5 s to 1.5 s the same sequence; real ones before and after.
+    let mut s = with_params(|p| p.status_freeze_at_s = at);
+    let mut seq = 0;
+    let sent = run_collecting(&mut s, &mut seq, 2_000, Mode::Hold);
+    let sequences: Vec<u32> = sent.iter().map(|(f, _)| f.sequence).collect();
+    assert_eq!(sent.len(), 200);
+    assert!(sequences[..49].windows(2).all(|w| w[1] == w[0] + 1));
+    assert!(sequences[49..149].iter().all(|q| *q == 49), "{sequences:?}");
+    assert_eq!(
+        sequences[149], 50,
+        "after the freeze the real count goes on"
+    );
+    assert_eq!(s.status_events().status_frozen, 100);
+    // Replay: two datagrams per period in the window, the second 32 sequences old.
+    let mut s = with_params(|p| p.status_replay_at_s = at);
+    let mut seq = 0;
+    let sent = run_collecting(&mut s, &mut seq, 2_000, Mode::Hold);
+    let replays: Vec<_> = sent.iter().filter(|(_, i)| *i == 1).collect();
+    assert_eq!(replays.len(), 100);
+    for pair in sent.windows(2) {
+        if pair[1].1 == 1 {
+            assert_eq!(pair[1].0.sequence + 32, pair[0].0.sequence);
+        }
+    }
+    // Spoof: parked at the middle with the next sequence after each real one.
+    let mut s = with_params(|p| p.status_spoof_at_s = at);
+    let mut seq = 0;
+    let sent = run_collecting(&mut s, &mut seq, 2_000, Mode::Hold);
+    let spoofs: Vec<_> = sent.iter().filter(|(_, i)| *i == 1).collect();
+    assert_eq!(spoofs.len(), 100);
+    for pair in sent.windows(2) {
+        if pair[1].1 == 1 {
+            assert_eq!(pair[1].0.sequence, pair[0].0.sequence + 1);
+            assert_eq!(pair[1].0.state, State::Parked.word());
+            assert_eq!(&pair[1].0.strokes[..3], &[MIDDLE_UNITS; 3]);
+        }
+    }
+    assert_eq!(s.status_events().status_spoofed, 100);
+}
+
+/// Ignore park: while it lasts a park datagram holds the PLC where it is (state active);
+/// after it, park parks.
+#[test]
+fn a_plc_that_ignores_park_holds_where_it_is() {
+    let mut s = with_params(|p| {
+        p.ignore_park_at_s = 0.0;
+        p.event_duration_s = 0.5;
+    });
+    // Drive to +10 mm, then park from 0.3 s on.
+    let mut seq = stream(&mut s, 1, 300, |k| MIDDLE_UNITS + (k as i32 * 5).min(1_000));
+    let held_m = s.stroke_m(0);
+    for _ in 0..150 {
+        s.on_datagram(&of_mode(Mode::Park, seq));
+        seq += 1;
+        s.step();
+    }
+    assert_eq!(s.state(), State::Active);
+    assert!((s.stroke_m(0) - held_m).abs() < 2e-3, "{}", s.stroke_m(0));
+    assert!(s.status_events().parks_ignored > 0);
+    for _ in 0..1_000 {
+        s.on_datagram(&of_mode(Mode::Park, seq));
+        seq += 1;
+        s.step();
+    }
+    assert_eq!(s.state(), State::Parked);
+    assert_eq!(s.report().violations, 0);
+}
+
+/// Power cycle: off where it is, status sequence from 1 again, the setpoint sequence
+/// forgotten, active refused until a park acknowledges (fault bit 3), then parks.
+#[test]
+fn a_power_cycle_restarts_the_status_sequence_and_refuses_active_until_a_park() {
+    let mut s = with_params(|p| p.power_cycle_at_s = 0.2995);
+    let mut seq = 0;
+    let mut out = [[0_u8; STATUS_LEN]; 2];
+    let mut sequences = Vec::new();
+    let mut k = 0;
+    while s.sim_time_s() < 0.29 {
+        k += 1;
+        seq += 1;
+        let units = MIDDLE_UNITS + (k * 3).min(1_000);
+        s.on_datagram(&active(seq, units));
+        if s.step() {
+            s.next_status_datagrams(&mut out);
+            sequences.push(u32::from_le_bytes(out[0][40..44].try_into().unwrap()));
+        }
+    }
+    let before_m = s.stroke_m(0);
+    assert!(before_m > 0.18);
+    for _ in 0..20 {
+        if s.step() {
+            s.next_status_datagrams(&mut out);
+            sequences.push(u32::from_le_bytes(out[0][40..44].try_into().unwrap()));
+        }
+    }
+    assert_eq!(s.state(), State::Off);
+    assert_eq!(s.status_events().power_cycles, 1);
+    let restart = sequences.windows(2).position(|w| w[1] < w[0]).unwrap();
+    assert_eq!(sequences[restart + 1], 1, "{sequences:?}");
+    assert!((s.stroke_m(0) - before_m).abs() < 1e-3, "not at the middle");
+    assert_ne!(s.status().fault_bits & fault_bits::POWERED_UP, 0);
+    // An active setpoint (any sequence: forgotten) is refused; a park acknowledges.
+    assert_eq!(
+        s.on_datagram(&active(5, (s.stroke_m(0) * 1e5) as i32)),
+        Disposition::Dropped
+    );
+    assert_eq!(
+        s.on_datagram(&of_mode(Mode::Park, 6)),
+        Disposition::Accepted
+    );
+    assert_eq!(s.status().fault_bits & fault_bits::POWERED_UP, 0);
+    for _ in 0..2_000 {
+        s.step();
+    }
+    assert_eq!(s.state(), State::Parked);
+}
