@@ -36,6 +36,8 @@ from typing import Any, Dict, Optional, Tuple, Type, TypeVar
 MAX_ACTUATORS = 6
 #: Slots of ``WatchdogStatus.limit_hits``.
 LIMIT_KIND_SLOTS = 16
+#: Slots of ``PlcStatus.rejected_by_kind``.
+PLC_REJECTION_SLOTS = 16
 #: Standard gravity used everywhere in EFDS, m/s².
 GRAVITY_M_S2 = 9.81
 #: ``max_nodes`` of every service: every participant must ask for the same number.
@@ -252,8 +254,8 @@ class WatchdogStatus(_Sample):
 class PlcStatus(_Sample):
     """The PLC's status as plc-udp last received it, plus the link's own counters."""
 
-    _type_name_ = "efds::PlcStatus.v3"
-    LAYOUT_VERSION = 3
+    _type_name_ = "efds::PlcStatus.v4"
+    LAYOUT_VERSION = 4
     _fields_ = [
         ("header", SampleHeader),
         ("actual_stroke_m", _f64 * MAX_ACTUATORS),
@@ -276,6 +278,12 @@ class PlcStatus(_Sample):
         ("link_state", _u32),
         ("last_accepted_sequence", _u32),
         ("fault_bits", _u32),
+        ("status_sequence", _u32),
+        ("last_sent_sequence", _u32),
+        ("status_out_of_order", _u64),
+        ("status_restarts", _u64),
+        ("setpoints_superseded", _u64),
+        ("rejected_by_kind", _u32 * PLC_REJECTION_SLOTS),
     ]
 
 

@@ -314,7 +314,7 @@ impl_sample!(WatchdogStatus, 4, 240);
 /// The PLC's status as plc-udp last received it, plus the link's own counters.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("efds::PlcStatus.v3")]
+#[type_name("efds::PlcStatus.v4")]
 pub struct PlcStatus {
     /// Common header (tick of the last approved setpoint sent).
     pub header: SampleHeader,
@@ -359,8 +359,28 @@ pub struct PlcStatus {
     pub last_accepted_sequence: u32,
     /// The PLC's fault bits.
     pub fault_bits: u32,
+    /// The PLC's status sequence (offset 40 of its status datagram) of the last status
+    /// plc-udp accepted; +1 per status datagram, from 1 after the PLC's power-up.
+    pub status_sequence: u32,
+    /// The wire sequence of the last setpoint datagram plc-udp sent.
+    pub last_sent_sequence: u32,
+    /// Status datagrams from the PLC's own address whose status sequence did not
+    /// advance (a repeat or a step back: frozen, replayed or spoofed), dropped.
+    pub status_out_of_order: u64,
+    /// Restarts of the status sequence accepted after the status timeout (a PLC that
+    /// powered up again).
+    pub status_restarts: u64,
+    /// Approved setpoints not sent because a newer one was already waiting (plc-udp
+    /// sends only the newest after a stall of its own).
+    pub setpoints_superseded: u64,
+    /// Approved setpoints plc-udp refused, by kind (`efds_plc_udp::guard::Rejection`
+    /// order; unused slots 0).
+    pub rejected_by_kind: [u32; PLC_REJECTION_SLOTS],
 }
-impl_sample!(PlcStatus, 3, 232);
+impl_sample!(PlcStatus, 4, 328);
+
+/// Slots of [`PlcStatus::rejected_by_kind`].
+pub const PLC_REJECTION_SLOTS: usize = 16;
 
 /// A command of the operator or the supervisor to the watchdog.
 #[repr(C)]
@@ -494,7 +514,7 @@ mod tests {
         );
         assert_eq!(
             core::mem::size_of::<PlcStatus>(),
-            48 + 6 * 8 + 15 * 8 + 4 * 4
+            48 + 6 * 8 + 15 * 8 + 4 * 4 + 2 * 4 + 3 * 8 + PLC_REJECTION_SLOTS * 4
         );
         assert_eq!(core::mem::size_of::<StageHeartbeat>(), 48 + 6 * 8 + 6 * 4);
     }

@@ -189,6 +189,13 @@ pub struct PlcLinkParams in "plc" |s| {
     park_after_silence_ms: u32 = 50, int(2, 10_000);
     /// Status datagrams older than this make the link state `timeout`, ms.
     status_timeout_ms: u32 = 200, int(10, 60_000);
+    /// plc-udp's re-check on its own send times: how much later than the time between
+    /// two sends a setpoint may have been due (scheduling jitter), ms; a step must be
+    /// within the speed and tilt-rate limits over the send-time difference plus this.
+    send_jitter_ms: f64 = 1.0, in_range(0.0, 20.0);
+    /// plc-udp's re-check of acceleration and tilt rate: datagram intervals per
+    /// half-window of the second difference (on the origin stamps), as plc-sim's.
+    acceleration_window_datagrams: u32 = 5, int(1, 7);
 }
 }
 

@@ -14,7 +14,12 @@
 //!   in `PlcStatus`): the watchdog alone decides that the PLC does not follow
 //!   (`watchdog.plc_not_following_ms`), faults and sends park itself;
 //! - the datagram's origin time, which never goes back;
-//! - the link state (no status yet, ok, timeout) and the PLC's last reported state.
+//! - the link state (no status yet, ok, timeout) and the PLC's last reported state;
+//! - the PLC's **status sequence**: a status from the PLC's own address whose sequence
+//!   does not advance (a repeat or a step back: a frozen, replayed or spoofed status) is
+//!   dropped and counted (`PlcStatus.status_out_of_order`), never believed; after the
+//!   status timeout any sequence is accepted again, counted as a restart (a PLC that
+//!   powered up again). The watchdog decides what either means.
 //!
 //! `main.rs` only moves bytes: it waits, receives samples, decodes status datagrams,
 //! encodes and sends what the core answers, and publishes `PlcStatus`.
@@ -22,6 +27,8 @@
 use efds_config::{Config, PlcFormat};
 use shared_types::{ApprovedSetpoint, PlcLinkState, PlcState, PlcStatus, SetpointMode};
 
+#[cfg(test)]
+use crate::guard::GuardTiming;
 use crate::guard::{Cleared, LinkGuard, Rejection};
 use crate::protocol::{
     encode_bare, encode_setpoint_v1, EncodeError, SetpointFrame, StatusFrame, BARE_MAX_LEN,
@@ -164,7 +171,10 @@ struct PlcView {
     fault_bits: u32,
     last_accepted_sequence: u32,
     actual_stroke_m: [f64; shared_types::MAX_ACTUATORS],
+    status_sequence: u32,
     received: u64,
+    out_of_order: u64,
+    restarts: u64,
 }
 
 /// The link's state machine; see the module documentation.
@@ -266,6 +276,19 @@ impl LinkCore {
 
     fn on_status(&mut self, now_ns: u64, frame: &StatusFrame, out: &mut LinkOutput) {
         let first = self.plc.received == 0;
+        let mut restarts = self.plc.restarts;
+        if !first {
+            let delta = frame.status_sequence.wrapping_sub(self.plc.status_sequence);
+            if delta == 0 || delta > u32::MAX / 2 {
+                if self.status_fresh(now_ns) {
+                    // Not ahead of the last one while the PLC is live: frozen, replayed
+                    // or from a second sender on its address. Never believed.
+                    self.plc.out_of_order += 1;
+                    return;
+                }
+                restarts += 1;
+            }
+        }
         let faulted = matches!(frame.state, PlcState::Fault | PlcState::EStop);
         if (faulted && (first || self.plc.state != Some(frame.state)))
             || (!first && frame.fault_bits != self.plc.fault_bits)
@@ -281,7 +304,10 @@ impl LinkCore {
             fault_bits: frame.fault_bits,
             last_accepted_sequence: frame.last_accepted_sequence,
             actual_stroke_m: frame.actual_stroke_m,
+            status_sequence: frame.status_sequence,
             received: self.plc.received + 1,
+            out_of_order: self.plc.out_of_order,
+            restarts,
         };
     }
 
@@ -364,7 +390,11 @@ impl LinkCore {
         status.fault_bits = self.plc.fault_bits;
         status.actual_stroke_m = self.plc.actual_stroke_m;
         status.status_received = self.plc.received;
+        status.status_sequence = self.plc.status_sequence;
+        status.status_out_of_order = self.plc.out_of_order;
+        status.status_restarts = self.plc.restarts;
         status.setpoints_rejected = self.guard.total_rejections();
+        status.rejected_by_kind = self.guard.rejections_by_kind();
     }
 
     /// The newest vehicle tick a datagram answered.
@@ -386,7 +416,12 @@ mod tests {
     }
 
     fn core() -> LinkCore {
-        let guard = LinkGuard::new(&WatchdogParams::default(), &PlatformParams::default(), 1e-3);
+        let guard = LinkGuard::new(
+            &WatchdogParams::default(),
+            &PlatformParams::default(),
+            GuardTiming::default(),
+        )
+        .unwrap();
         LinkCore::new(settings(), guard, 0)
     }
 
@@ -411,8 +446,12 @@ mod tests {
             last_accepted_sequence: 0,
             fault_bits: 0,
             actual_stroke_m: [0.175, 0.175, 0.175, 0.0, 0.0, 0.0],
+            // Each status of a test a new one from the PLC (its sequence advances).
+            status_sequence: NEXT_STATUS.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
+
+    static NEXT_STATUS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(1);
 
     fn mode_of(out: &LinkOutput) -> Option<SetpointMode> {
         out.datagram.map(|d| d.cleared.mode)
@@ -638,6 +677,10 @@ mod tests {
     fn plc_faults_are_noticed_once_per_change() {
         let mut c = core();
         let count = |c: &mut LinkCore, frame: StatusFrame| {
+            let frame = StatusFrame {
+                status_sequence: status(frame.state).status_sequence,
+                ..frame
+            };
             c.step(MS, None, Some(&frame))
                 .notices
                 .iter()
@@ -656,6 +699,43 @@ mod tests {
         assert_eq!(count(&mut c, estop), 1);
     }
 
+    /// Table: the PLC's status sequence. A status that does not advance (a repeat: frozen;
+    /// a step back: replayed, or a second sender) is dropped and counted while the link
+    /// is live, and never believed; after the status timeout a restart (a power cycle)
+    /// is accepted and counted.
+    #[test]
+    fn a_status_that_does_not_advance_is_dropped_and_a_restart_after_the_timeout_accepted() {
+        let mut c = core();
+        let frame = |sequence: u32, state: PlcState| StatusFrame {
+            status_sequence: sequence,
+            ..status(state)
+        };
+        // (time ms, status sequence, state, believed state after, out of order, restarts)
+        let table = [
+            (10, 100, PlcState::Active, PlcState::Active, 0, 0),
+            (20, 101, PlcState::Active, PlcState::Active, 0, 0),
+            (21, 101, PlcState::Parked, PlcState::Active, 1, 0), // frozen / repeated
+            (22, 70, PlcState::Parked, PlcState::Active, 2, 0),  // replayed
+            (30, 102, PlcState::Active, PlcState::Active, 2, 0),
+            (31, 103, PlcState::Parked, PlcState::Parked, 2, 0), // a spoofer ahead ...
+            (40, 103, PlcState::Active, PlcState::Parked, 3, 0), // ... makes the real one a repeat
+            (50, 104, PlcState::Active, PlcState::Active, 3, 0),
+            (240, 1, PlcState::Off, PlcState::Active, 4, 0), // power cycle, link still live
+            (255, 2, PlcState::Off, PlcState::Off, 4, 1),    // after 200 ms: a restart
+            (265, 3, PlcState::Off, PlcState::Off, 4, 1),
+        ];
+        for (row, (t_ms, sequence, state, believed, out_of_order, restarts)) in
+            table.into_iter().enumerate()
+        {
+            c.step(t_ms * MS, None, Some(&frame(sequence, state)));
+            let mut s = PlcStatus::default();
+            c.fill_status(t_ms * MS, &mut s);
+            assert_eq!(s.plc_state, believed.code(), "row {row}");
+            assert_eq!(s.status_out_of_order, out_of_order, "row {row}");
+            assert_eq!(s.status_restarts, restarts, "row {row}");
+        }
+    }
+
     /// Nothing goes out before the first cleared setpoint, nor in the bare format (no
     /// mode to say park in); the final park needs something sent first.
     #[test]
@@ -665,7 +745,12 @@ mod tests {
             assert_eq!(c.step(i * MS, None, None).datagram, None);
         }
         assert_eq!(c.final_park(200 * MS), None);
-        let guard = LinkGuard::new(&WatchdogParams::default(), &PlatformParams::default(), 1e-3);
+        let guard = LinkGuard::new(
+            &WatchdogParams::default(),
+            &PlatformParams::default(),
+            GuardTiming::default(),
+        )
+        .unwrap();
         let mut bare = LinkCore::new(
             LinkSettings {
                 has_modes: false,

@@ -8,7 +8,7 @@ use anyhow::Context;
 use clap::Parser;
 use core::time::Duration;
 use efds_config::PlcFormat;
-use efds_plc_udp::guard::LinkGuard;
+use efds_plc_udp::guard::{GuardTiming, LinkGuard};
 use efds_plc_udp::link::{
     encode_datagram, Datagram, LinkCore, LinkOutput, LinkSettings, Notice, DATAGRAM_MAX_LEN,
 };
@@ -145,7 +145,11 @@ fn run() -> anyhow::Result<()> {
     let mut status_publisher =
         SampleService::<PlcStatus>::open_or_create(&context.node, prefix)?.publisher()?;
     let mut heartbeat = HeartbeatSender::new(&context)?;
-    let guard = LinkGuard::new(&config.watchdog, &config.platform, config.tick_period_s());
+    let guard = LinkGuard::new(
+        &config.watchdog,
+        &config.platform,
+        GuardTiming::from_config(config),
+    )?;
     let mut core = LinkCore::new(LinkSettings::from_config(config), guard, monotonic_ns());
     let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
     let silence_ms = config.plc.park_after_silence_ms;
@@ -165,7 +169,17 @@ fn run() -> anyhow::Result<()> {
 
     while !context.shutdown.requested() {
         approved.wait(Duration::from_millis(1))?;
+        // Only the newest waiting setpoint goes to the core: after a stall of plc-udp
+        // itself the older ones are superseded (counted), never sent as a burst; the
+        // core's re-check then sends the newest only if it is within reach of the last
+        // one sent over the time that really passed.
+        let mut newest = None;
         while let Some(sample) = approved.receive()? {
+            if newest.replace(sample).is_some() {
+                status.setpoints_superseded += 1;
+            }
+        }
+        if let Some(sample) = newest {
             let started_ns = monotonic_ns();
             let out = core.step(started_ns, Some(&sample), None);
             log_notices(&out, silence_ms);
@@ -218,6 +232,7 @@ fn run() -> anyhow::Result<()> {
             status.header.t_input_publish_ns = origin.map_or(0, |o| o.t_publish_ns);
             status.header.t_input_receive_ns = last_input_receive_ns;
             status.datagrams_sent = link.datagrams_sent;
+            status.last_sent_sequence = link.sequence;
             status.send_errors = link.send_errors;
             status.send_deadline_misses = stats.deadline_misses;
             status.e2e_latency_p50_ns = window.quantile_ns(0.5);

@@ -64,6 +64,9 @@ pub struct StatusFrame {
     pub fault_bits: u32,
     /// Actual stroke of each actuator from its retracted end, m; unused slots 0.
     pub actual_stroke_m: [f64; MAX_WIRE_ACTUATORS],
+    /// The PLC's status sequence: +1 per status datagram, from 1 after its power-up
+    /// (offset 40, the former reserved word).
+    pub status_sequence: u32,
 }
 
 /// Why a frame was not encoded. The output buffer is untouched in every case.
@@ -256,11 +259,13 @@ pub fn decode_status_v1(bytes: &[u8]) -> Result<StatusFrame, DecodeError> {
     {
         *value_m = wire_to_stroke_m(i32::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]));
     }
+    let status_sequence = u32::from_le_bytes([bytes[40], bytes[41], bytes[42], bytes[43]]);
     Ok(StatusFrame {
         state,
         last_accepted_sequence,
         fault_bits,
         actual_stroke_m,
+        status_sequence,
     })
 }
 

@@ -200,6 +200,12 @@ fn samples() -> Map<String, Value> {
             link_state,
             last_accepted_sequence,
             fault_bits,
+            status_sequence,
+            last_sent_sequence,
+            status_out_of_order,
+            status_restarts,
+            setpoints_superseded,
+            rejected_by_kind,
         }
     );
     layout!(

@@ -9,7 +9,7 @@ use anyhow::Context;
 use efds_config::{Config, PlcFormat};
 use efds_ik::Ik;
 use efds_mca::Mca;
-use efds_plc_udp::guard::LinkGuard;
+use efds_plc_udp::guard::{GuardTiming, LinkGuard};
 use efds_plc_udp::link::{encode_datagram, LinkCore, LinkSettings, DATAGRAM_MAX_LEN};
 use efds_plc_udp::protocol::SETPOINT_V1_LEN;
 use efds_vehicle::VehicleModel;
@@ -240,13 +240,18 @@ pub struct EncoderStage {
 
 impl EncoderStage {
     /// From the config: plc-udp's own core ([`LinkCore`]) and encoder.
-    pub fn new(config: &Config) -> Self {
-        let guard = LinkGuard::new(&config.watchdog, &config.platform, config.tick_period_s());
-        Self {
+    pub fn new(config: &Config) -> anyhow::Result<Self> {
+        let guard = LinkGuard::new(
+            &config.watchdog,
+            &config.platform,
+            GuardTiming::from_config(config),
+        )
+        .context("cannot set up plc-udp's guard")?;
+        Ok(Self {
             core: LinkCore::new(LinkSettings::from_config(config), guard, 0),
             sequence: 0,
             rejected: 0,
-        }
+        })
     }
 
     /// Check and encode in the v1 format as plc-udp does; `None` (and counted) when the
@@ -313,7 +318,7 @@ mod tests {
         let mut mca = McaStage::new(&config).unwrap();
         let mut ik = IkStage::new(&config).unwrap();
         let mut watchdog = WatchdogStage::new(&config).unwrap();
-        let mut encoder = EncoderStage::new(&config);
+        let mut encoder = EncoderStage::new(&config).unwrap();
         let mut stamper = Stamper::default();
         let period_ns = 1_000_000;
         let mut sent = 0;

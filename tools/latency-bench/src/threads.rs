@@ -152,7 +152,7 @@ pub fn run_threads_crossbeam(
     let mut mca = McaStage::new(config)?;
     let mut ik = IkStage::new(config)?;
     let mut watchdog = WatchdogStage::new(config)?;
-    let mut encoder = EncoderStage::new(config);
+    let mut encoder = EncoderStage::new(config)?;
     let mut vehicle = VehicleStage::new(config)?;
 
     let encoder_placement = place("plc_udp")?;

@@ -249,7 +249,7 @@ impl Link<'_> {
     }
 
     fn encode(&self, config: &Config) -> anyhow::Result<StageResult> {
-        let mut encoder = EncoderStage::new(config);
+        let mut encoder = EncoderStage::new(config)?;
         let period_ns = u64::from(config.pipeline.tick_period_us) * 1000;
         let mut end_to_end = new_histogram()?;
         let mut result = StageResult::default();

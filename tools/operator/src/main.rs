@@ -198,6 +198,15 @@ fn plc_json(status: Option<&PlcStatus>) -> Value {
         "actual_stroke_m": &p.actual_stroke_m[..],
         "datagrams_sent": p.datagrams_sent,
         "setpoints_rejected": p.setpoints_rejected,
+        "rejected_by_kind": &p.rejected_by_kind[..],
+        "setpoints_superseded": p.setpoints_superseded,
+        "status_received": p.status_received,
+        "status_sequence": p.status_sequence,
+        "status_out_of_order": p.status_out_of_order,
+        "status_restarts": p.status_restarts,
+        "status_foreign": p.status_foreign,
+        "last_sent_sequence": p.last_sent_sequence,
+        "last_accepted_sequence": p.last_accepted_sequence,
         "t_last_status_ns": p.t_last_status_ns,
     })
 }
