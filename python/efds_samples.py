@@ -449,6 +449,8 @@ CODES: Dict[str, Dict[str, int]] = {
         "plc-fault": 9,
         "stale-driver-input": 10,
         "plc-e-stop": 11,
+        "plc-status": 12,
+        "following-error": 13,
     },
     "LimitKind": {
         "stroke": 0,

@@ -180,6 +180,13 @@ coded_enum! {
         StaleDriverInput = 10 => "stale-driver-input",
         /// The PLC reported its own emergency stop.
         PlcEStop = 11 => "plc-e-stop",
+        /// The PLC's status cannot be trusted: its sequence froze, did not advance (a
+        /// replayed or spoofed status from its address), restarted (a power cycle), or
+        /// its echoed accepted sequence does not track what was sent.
+        PlcStatus = 12 => "plc-status",
+        /// The PLC's actual strokes stayed away from the approved path beyond
+        /// `watchdog.following_error_m` for `watchdog.following_error_ms`.
+        FollowingError = 13 => "following-error",
     }
 }
 

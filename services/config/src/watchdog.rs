@@ -39,6 +39,21 @@ pub struct WatchdogParams in "watchdog" |s| {
     /// first status after a soft start (status every 10 ms), short against the PLC's own
     /// parking.
     plc_not_following_ms: f64 = 100.0, in_range(20.0, 10_000.0);
+    /// The PLC's status sequence (plc-udp's `PlcStatus.status_sequence`) not advancing
+    /// for this long counts as a PLC that does not follow (a frozen status), ms; above a
+    /// stall of the VM (100–150 ms) with the PLC's status every 10 ms.
+    plc_status_frozen_ms: f64 = 200.0, in_range(20.0, 10_000.0);
+    /// The sequence the PLC echoes as accepted may lag the last one plc-udp sent by at
+    /// most this many tick periods of datagrams while the watchdog drives, ms; beyond it
+    /// the PLC does not take what is sent: a `plc-fault`. An echo ahead of what was sent
+    /// faults at once.
+    plc_echo_lag_ms: f64 = 250.0, in_range(20.0, 10_000.0);
+    /// Following error: the PLC's actual strokes farther than this from the approved
+    /// path's (the status is up to ~20 ms old and the actuators lag), m.
+    following_error_m: f64 = 0.02, in_range(0.0005, 0.35);
+    /// ... for longer than this (while the watchdog drives, parks or is parked and the
+    /// PLC reports active, parking or parked) is a `plc-fault`, ms.
+    following_error_ms: f64 = 250.0, in_range(10.0, 10_000.0);
     /// A command older than this (origin time to now) is stale, ms.
     stale_after_ms: f64 = 10.0, in_range(1.0, 1000.0);
     /// Without a fresh command for this long while active, the watchdog faults and parks, ms.

@@ -86,6 +86,10 @@ struct Limits {
     start_plc_tolerance_m: f64,
     plc_status_max_age_ns: u64,
     plc_not_following_ns: u64,
+    plc_status_frozen_ns: u64,
+    plc_echo_lag_datagrams: u32,
+    following_error_m: f64,
+    following_error_ns: u64,
 }
 
 /// One finding of the command check.
@@ -155,6 +159,15 @@ pub struct Watchdog {
     /// limit (its own stalls do not count against upstream).
     awake_since_ns: u64,
     plc_not_following_since_ns: Option<u64>,
+    /// The PLC's status sequence last seen and since when it has been that (armed by the
+    /// first non-zero one: a PLC that counts its status datagrams).
+    plc_sequence_seen: Option<(u32, u64)>,
+    /// plc-udp's counts of out-of-order statuses and status restarts last seen.
+    plc_counts_seen: Option<(u64, u64)>,
+    /// Since when the PLC's actual strokes have been beyond the following error.
+    following_since_ns: Option<u64>,
+    /// Since when the PLC has reported active while the watchdog is parked.
+    plc_active_while_parked_since_ns: Option<u64>,
     limit_hits: [u64; LIMIT_KIND_SLOTS],
     commands_received: u64,
     ticks_without_command: u64,
@@ -212,6 +225,10 @@ impl Watchdog {
             start_plc_tolerance_m: params.start_plc_tolerance_m,
             plc_status_max_age_ns: (params.plc_status_max_age_ms * 1e6) as u64,
             plc_not_following_ns: (params.plc_not_following_ms * 1e6) as u64,
+            plc_status_frozen_ns: (params.plc_status_frozen_ms * 1e6) as u64,
+            plc_echo_lag_datagrams: (params.plc_echo_lag_ms * 1e-3 / tick_period_s).ceil() as u32,
+            following_error_m: params.following_error_m,
+            following_error_ns: (params.following_error_ms * 1e6) as u64,
         };
         let mut axes = [Axis::default(); MAX_ACTUATORS];
         for axis in axes.iter_mut().take(limits.actuator_count) {
@@ -256,6 +273,10 @@ impl Watchdog {
             last_stamp_ns: None,
             awake_since_ns: 0,
             plc_not_following_since_ns: None,
+            plc_sequence_seen: None,
+            plc_counts_seen: None,
+            following_since_ns: None,
+            plc_active_while_parked_since_ns: None,
             limit_hits: [0; LIMIT_KIND_SLOTS],
             commands_received: 0,
             ticks_without_command: 0,
@@ -360,7 +381,19 @@ impl Watchdog {
         if now_ns.saturating_sub(status.header.t_publish_ns) > self.limits.plc_status_max_age_ns {
             return Some(PlcState::Off);
         }
+        if self.plc_status_frozen(now_ns) {
+            return Some(PlcState::Off);
+        }
         Some(plc_state_from_status(status))
+    }
+
+    /// True when the PLC's status sequence has not advanced for
+    /// `watchdog.plc_status_frozen_ms` of the watchdog's own waking time.
+    fn plc_status_frozen(&self, now_ns: u64) -> bool {
+        self.plc_sequence_seen.is_some_and(|(_, since_ns)| {
+            now_ns.saturating_sub(since_ns.max(self.awake_since_ns))
+                > self.limits.plc_status_frozen_ns
+        })
     }
 
     fn apply_queued_operator(&mut self, now_ns: u64) {
@@ -721,6 +754,8 @@ impl Watchdog {
     /// out by itself — faults too, so the watchdog parks its own path instead of driving
     /// a platform that no longer follows.
     fn check_plc(&mut self, now_ns: u64) {
+        self.check_plc_status(now_ns);
+        self.check_following(now_ns);
         let plc_state = self.plc_state();
         if self.reset_pending && !matches!(plc_state, Some(PlcState::EStop | PlcState::Fault)) {
             self.reset_pending = false;
@@ -753,6 +788,100 @@ impl Watchdog {
                 }
             }
             _ => self.plc_not_following_since_ns = None,
+        }
+    }
+
+    /// A `plc-status` fault (in every state but fault and e-stop): plc-udp dropped a status
+    /// from the PLC's address whose sequence did not advance (frozen, replayed, spoofed)
+    /// or accepted a restart of it (a power cycle); or, while the watchdog drives, the
+    /// echoed accepted sequence is ahead of what was sent, or lags it by more than
+    /// `watchdog.plc_echo_lag_ms` of datagrams. Also tracks when the sequence advanced.
+    fn check_plc_status(&mut self, now_ns: u64) {
+        let Some(status) = self.plc else {
+            return;
+        };
+        if status.status_sequence != 0
+            && self
+                .plc_sequence_seen
+                .is_none_or(|(sequence, _)| sequence != status.status_sequence)
+        {
+            self.plc_sequence_seen = Some((status.status_sequence, now_ns));
+        }
+        let counts = (status.status_out_of_order, status.status_restarts);
+        let seen = *self.plc_counts_seen.get_or_insert(counts);
+        self.plc_counts_seen = Some(counts);
+        let mut untrusted = counts.0 > seen.0 || counts.1 > seen.1;
+        let live = matches!(self.state, WatchdogState::SoftStart | WatchdogState::Active);
+        let link_ok = PlcLinkState::from_code(status.link_state) == Some(PlcLinkState::Ok);
+        if live && link_ok && status.last_sent_sequence != 0 {
+            let lag = status
+                .last_sent_sequence
+                .wrapping_sub(status.last_accepted_sequence);
+            // Ahead of what was sent (a wrapped-around lag) or too far behind.
+            untrusted |= lag > self.limits.plc_echo_lag_datagrams;
+        }
+        if untrusted && !matches!(self.state, WatchdogState::Fault | WatchdogState::EStop) {
+            self.start_requested_ns = None;
+            self.transition(now_ns, WatchdogState::Fault, TransitionReason::PlcStatus);
+        }
+    }
+
+    /// The following-error monitor: while the watchdog drives, parks or is parked and
+    /// the PLC reports active, parking or parked, its actual strokes must stay within
+    /// `watchdog.following_error_m` of the approved path; beyond it for longer than
+    /// `watchdog.following_error_ms` is a `following-error` fault. A PLC that keeps
+    /// reporting active while the watchdog is parked (it ignored park) for longer than
+    /// `watchdog.plc_not_following_ms` is one too.
+    fn check_following(&mut self, now_ns: u64) {
+        let watched = matches!(
+            self.state,
+            WatchdogState::SoftStart
+                | WatchdogState::Active
+                | WatchdogState::Parking
+                | WatchdogState::Parked
+        );
+        let plc_state = self.plc_state();
+        let following = matches!(
+            plc_state,
+            Some(PlcState::Active | PlcState::Parking | PlcState::Parked)
+        );
+        let (Some(status), true, true) = (self.plc, watched, following) else {
+            self.following_since_ns = None;
+            self.plc_active_while_parked_since_ns = None;
+            return;
+        };
+        let n = self.limits.actuator_count;
+        let away = (0..n).any(|i| {
+            (status.actual_stroke_m[i] - self.axes[i].position_m).abs()
+                > self.limits.following_error_m
+        });
+        let since_awake = |since: u64| since.max(self.awake_since_ns);
+        if away {
+            let since = *self.following_since_ns.get_or_insert(now_ns);
+            if now_ns.saturating_sub(since_awake(since)) > self.limits.following_error_ns {
+                self.following_since_ns = None;
+                self.transition(
+                    now_ns,
+                    WatchdogState::Fault,
+                    TransitionReason::FollowingError,
+                );
+                return;
+            }
+        } else {
+            self.following_since_ns = None;
+        }
+        if self.state == WatchdogState::Parked && plc_state == Some(PlcState::Active) {
+            let since = *self.plc_active_while_parked_since_ns.get_or_insert(now_ns);
+            if now_ns.saturating_sub(since_awake(since)) > self.limits.plc_not_following_ns {
+                self.plc_active_while_parked_since_ns = None;
+                self.transition(
+                    now_ns,
+                    WatchdogState::Fault,
+                    TransitionReason::FollowingError,
+                );
+            }
+        } else {
+            self.plc_active_while_parked_since_ns = None;
         }
     }
 

@@ -1849,3 +1849,320 @@ fn the_path_between_two_setpoints_fits_in_the_time_between_their_stamps() {
     // The case is not vacuous: the path does move (about 0.1 mm per period on the sine).
     assert!(moved_m > 5e-5, "{moved_m}");
 }
+
+/// A PLC status as plc-udp publishes it with the v4 counts: status `sequence`, the
+/// PLC's actual strokes `strokes_m`, the echo `accepted` of `sent`.
+fn plc_v4(
+    state: PlcState,
+    sequence: u32,
+    strokes_m: [f64; 3],
+    sent: u32,
+    accepted: u32,
+) -> PlcStatus {
+    let mut status = plc(state);
+    status.status_sequence = sequence;
+    status.actual_stroke_m[..3].copy_from_slice(&strokes_m);
+    status.last_sent_sequence = sent;
+    status.last_accepted_sequence = accepted;
+    status
+}
+
+/// Drive a still command at the middle with a PLC that follows (status every 10 ms, its
+/// sequence +1 each, echo 5 behind) for `ms`; then `then(k)` gives the status at each
+/// further ms k (0..) and the step at which the watchdog left active is returned.
+fn still_with_plc(
+    ms: u64,
+    then: impl Fn(u64, &Watchdog) -> PlcStatus,
+    until_ms: u64,
+) -> (Option<u64>, Watchdog) {
+    let mut wd = watchdog();
+    let mut tick = still_to_active(&mut wd);
+    let mut sequence = 0;
+    for k in 0..ms {
+        if k % 10 == 0 {
+            sequence += 1;
+        }
+        let status = plc_v4(
+            PlcState::Active,
+            sequence,
+            [0.175; 3],
+            tick as u32,
+            tick as u32 - 5,
+        );
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&still_command(tick)),
+            Some(&status),
+        );
+        tick += 1;
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    for k in 0..until_ms {
+        let status = then(k, &wd);
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&still_command(tick)),
+            Some(&status),
+        );
+        tick += 1;
+        if wd.state() != WatchdogState::Active {
+            return (Some(k), wd);
+        }
+    }
+    (None, wd)
+}
+
+fn reason_of(wd: &Watchdog) -> TransitionReason {
+    TransitionReason::from_code(wd.output(0, 0).status.reason).unwrap()
+}
+
+/// A frozen status (the sequence stops advancing, the state still says active): after
+/// `plc_status_frozen_ms` (200 ms) the PLC counts as one that does not follow, and
+/// `plc_not_following_ms` (100 ms) later that is a plc-fault, 300 ms after the freeze.
+/// A status that keeps advancing never does.
+#[test]
+fn a_frozen_plc_status_sequence_is_a_plc_that_does_not_follow() {
+    let (left, wd) = still_with_plc(
+        500,
+        |_, _| plc_v4(PlcState::Active, 50, [0.175; 3], 0, 0),
+        1_000,
+    );
+    let left = left.expect("a frozen status faults");
+    // Frozen since the last advance at 490 ms of 500: 10 ms before the window.
+    assert!(
+        (289..=292).contains(&left),
+        "left active {left} ms after the freeze"
+    );
+    assert_eq!(wd.state(), WatchdogState::Fault);
+    assert_eq!(reason_of(&wd), TransitionReason::PlcFault);
+    let (left, _) = still_with_plc(
+        500,
+        |k, _| plc_v4(PlcState::Active, 51 + (k / 10) as u32, [0.175; 3], 0, 0),
+        1_000,
+    );
+    assert_eq!(left, None);
+}
+
+/// Table: what plc-udp counts about the PLC's status is a plc-status fault at once: a
+/// status dropped for a sequence that did not advance (replayed, spoofed, frozen), a
+/// restart of the sequence (power cycle); and, while driving, an echo ahead of what was
+/// sent or more than 250 ms of datagrams (250 at 1 kHz) behind it.
+#[test]
+fn an_untrusted_plc_status_is_a_plc_status_fault() {
+    let base = |k: u64| 60 + (k / 10) as u32;
+    // (name, status at ms k, faults?)
+    type Make = Box<dyn Fn(u64) -> PlcStatus>;
+    let table: Vec<(&str, Make, bool)> = vec![
+        (
+            "one status out of order",
+            Box::new(move |k| {
+                let mut s = plc_v4(PlcState::Active, base(k), [0.175; 3], 0, 0);
+                s.status_out_of_order = u64::from(k >= 30);
+                s
+            }),
+            true,
+        ),
+        (
+            "a restart (power cycle)",
+            Box::new(move |k| {
+                let mut s = plc_v4(PlcState::Active, base(k), [0.175; 3], 0, 0);
+                s.status_restarts = u64::from(k >= 30);
+                s
+            }),
+            true,
+        ),
+        (
+            "echo 250 behind",
+            Box::new(move |k| plc_v4(PlcState::Active, base(k), [0.175; 3], 10_000, 9_750)),
+            false,
+        ),
+        (
+            "echo 251 behind",
+            Box::new(move |k| plc_v4(PlcState::Active, base(k), [0.175; 3], 10_000, 9_749)),
+            true,
+        ),
+        (
+            "echo ahead of what was sent",
+            Box::new(move |k| plc_v4(PlcState::Active, base(k), [0.175; 3], 10_000, 10_001)),
+            true,
+        ),
+    ];
+    for (name, make, faults) in table {
+        let (left, wd) = still_with_plc(500, |k, _| make(k), 300);
+        if faults {
+            let left = left.unwrap_or_else(|| panic!("{name}: no fault"));
+            assert!(left <= 30, "{name}: {left}");
+            assert_eq!(reason_of(&wd), TransitionReason::PlcStatus, "{name}");
+        } else {
+            assert_eq!(left, None, "{name}");
+        }
+    }
+    // Parked, an out-of-order status latches the fault too (a start must not follow).
+    let mut wd = watchdog();
+    let mut status = plc_v4(PlcState::Parked, 1, [0.175; 3], 0, 0);
+    wd.step(PERIOD_NS, None, None, Some(&status));
+    status.status_out_of_order = 1;
+    wd.step(2 * PERIOD_NS, None, None, Some(&status));
+    assert_eq!(wd.state(), WatchdogState::Fault);
+    assert_eq!(reason_of(&wd), TransitionReason::PlcStatus);
+}
+
+/// The following error: the PLC's actual strokes 21 mm from the approved path for
+/// longer than 250 ms fault (`following-error`); 19 mm for 1 s, or 21 mm for 240 ms
+/// and then back, do not.
+#[test]
+fn the_following_error_monitor_faults_after_its_window_and_not_before() {
+    let status = |k: u64, offset_m: f64| {
+        plc_v4(
+            PlcState::Active,
+            60 + (k / 10) as u32,
+            [0.175 + offset_m, 0.175, 0.175],
+            0,
+            0,
+        )
+    };
+    let (left, wd) = still_with_plc(500, |k, _| status(k, 0.021), 1_000);
+    let left = left.expect("faults");
+    assert!((250..=252).contains(&left), "{left}");
+    assert_eq!(reason_of(&wd), TransitionReason::FollowingError);
+    let (left, _) = still_with_plc(500, |k, _| status(k, 0.019), 1_000);
+    assert_eq!(left, None);
+    let (left, _) = still_with_plc(
+        500,
+        |k, _| status(k, if k < 240 { 0.021 } else { 0.0 }),
+        1_000,
+    );
+    assert_eq!(left, None);
+}
+
+/// A PLC that ignores park: parking, the path goes home and the PLC stays 15 mm out
+/// (reporting active, holding): parked, the watchdog faults `following-error` after
+/// `plc_not_following_ms`; a PLC left 45 mm out already while parking (the path is more
+/// than 20 mm from it for 250 ms before it is home).
+#[test]
+fn a_plc_that_ignores_park_is_a_following_error() {
+    fn out15(tick: u64) -> ActuatorCommand {
+        command(tick, [0.19, 0.175, 0.175], [0.0; 3])
+    }
+    fn out45(tick: u64) -> ActuatorCommand {
+        command(tick, [0.22, 0.175, 0.175], [0.0; 3])
+    }
+    for (offset_m, while_parking) in [(0.015, false), (0.045, true)] {
+        let mut wd = watchdog();
+        let make = if while_parking { out45 } else { out15 };
+        let mut tick = active_on(&mut wd, make);
+        wd.step(
+            tick * PERIOD_NS,
+            Some(OperatorCommandKind::Park),
+            Some(&make(tick)),
+            None,
+        );
+        let mut sequence = 100;
+        let mut parked_at = None;
+        for k in 0..3_000u64 {
+            tick += 1;
+            if k % 10 == 0 {
+                sequence += 1;
+            }
+            let status = plc_v4(
+                PlcState::Active,
+                sequence,
+                [0.175 + offset_m, 0.175, 0.175],
+                0,
+                0,
+            );
+            wd.step(tick * PERIOD_NS, None, Some(&make(tick)), Some(&status));
+            if wd.state() == WatchdogState::Parked && parked_at.is_none() {
+                parked_at = Some(k);
+            }
+            if wd.state() == WatchdogState::Fault {
+                break;
+            }
+        }
+        assert_eq!(wd.state(), WatchdogState::Fault, "{offset_m}");
+        assert_eq!(reason_of(&wd), TransitionReason::FollowingError);
+        assert_eq!(
+            parked_at.is_none(),
+            while_parking,
+            "{offset_m}: {parked_at:?}"
+        );
+    }
+}
+
+/// A power cycle of the PLC (plc-udp counts a restart; state off, actuators 12 mm from
+/// the middle): plc-status fault; a start is refused (not parked, then not at the middle)
+/// until the PLC reports parked at the middle.
+#[test]
+fn after_a_plc_power_cycle_a_start_waits_for_the_plc_parked_at_the_middle() {
+    let mut wd = watchdog();
+    let mut tick = still_to_active(&mut wd);
+    let mut status = plc_v4(PlcState::Active, 7, [0.175; 3], 0, 0);
+    wd.step(
+        tick * PERIOD_NS,
+        None,
+        Some(&still_command(tick)),
+        Some(&status),
+    );
+    tick += 1;
+    status = plc_v4(PlcState::Off, 1, [0.187, 0.175, 0.175], 0, 0);
+    status.status_restarts = 1;
+    wd.step(
+        tick * PERIOD_NS,
+        None,
+        Some(&still_command(tick)),
+        Some(&status),
+    );
+    assert_eq!(wd.state(), WatchdogState::Fault);
+    assert_eq!(reason_of(&wd), TransitionReason::PlcStatus);
+    // The path is at the middle: reset → parked; start refused while the PLC is off, and
+    // while it parks, and while parked but away from the middle.
+    for _ in 0..200 {
+        tick += 1;
+        status.status_sequence += 1;
+        wd.step(
+            tick * PERIOD_NS,
+            None,
+            Some(&still_command(tick)),
+            Some(&status),
+        );
+    }
+    tick += 1;
+    wd.step(
+        tick * PERIOD_NS,
+        Some(OperatorCommandKind::Reset),
+        Some(&still_command(tick)),
+        Some(&status),
+    );
+    assert_eq!(wd.state(), WatchdogState::Parked);
+    let rows = [
+        (PlcState::Off, 0.012, StartRefusal::PlcNotParked),
+        (PlcState::Parking, 0.006, StartRefusal::PlcNotParked),
+        (PlcState::Parked, 0.001, StartRefusal::PlcNotAtMiddle),
+    ];
+    for (state, offset_m, refusal) in rows {
+        tick += 1;
+        status.status_sequence += 1;
+        status.plc_state = state.code();
+        status.actual_stroke_m[0] = 0.175 + offset_m;
+        let out = wd.step(
+            tick * PERIOD_NS,
+            Some(OperatorCommandKind::Start),
+            Some(&still_command(tick)),
+            Some(&status),
+        );
+        assert_eq!(wd.state(), WatchdogState::Parked, "{state:?}");
+        assert_eq!(out.status.start_refusal, refusal.code(), "{state:?}");
+    }
+    tick += 1;
+    status.status_sequence += 1;
+    status.actual_stroke_m[0] = 0.175;
+    wd.step(
+        tick * PERIOD_NS,
+        Some(OperatorCommandKind::Start),
+        Some(&still_command(tick)),
+        Some(&status),
+    );
+    assert_eq!(wd.state(), WatchdogState::SoftStart);
+}
