@@ -186,6 +186,10 @@ pub struct LinkCore {
     last_approved_ns: u64,
     last_park_sent_ns: u64,
     last_step_ns: u64,
+    /// The own-gap rule restarted the silence count since the last approved setpoint:
+    /// it forgives one stall per silence, so that periodic starvation of plc-udp cannot
+    /// postpone the park forever.
+    gap_forgiven: bool,
     datagram_origin_ns: u64,
     park_latched: bool,
     datagrams: u64,
@@ -202,6 +206,7 @@ impl LinkCore {
             last_approved_ns: now_ns,
             last_park_sent_ns: 0,
             last_step_ns: now_ns,
+            gap_forgiven: false,
             datagram_origin_ns: 0,
             park_latched: false,
             datagrams: 0,
@@ -219,8 +224,10 @@ impl LinkCore {
         status: Option<&StatusFrame>,
     ) -> LinkOutput {
         let mut out = LinkOutput::default();
-        if now_ns.saturating_sub(self.last_step_ns) > self.settings.own_gap_ns {
+        if now_ns.saturating_sub(self.last_step_ns) > self.settings.own_gap_ns && !self.gap_forgiven
+        {
             self.last_approved_ns = now_ns;
+            self.gap_forgiven = true;
         }
         self.last_step_ns = self.last_step_ns.max(now_ns);
         if let Some(sample) = approved {
@@ -266,6 +273,7 @@ impl LinkCore {
             origin
         });
         self.last_approved_ns = now_ns;
+        self.gap_forgiven = false;
         self.datagrams += 1;
         out.datagram = Some(Datagram {
             cleared,
@@ -577,6 +585,35 @@ mod tests {
         }
         let park = park.unwrap();
         assert!(park.t_origin_ns >= 52 * MS, "{}", park.t_origin_ns);
+    }
+
+    /// The own-gap rule forgives one stall per silence: plc-udp starved periodically for
+    /// 11–49 ms (run 5 ms) with the watchdog silent still parks within the silence
+    /// window plus one stall, not never.
+    #[test]
+    fn periodic_own_stalls_cannot_postpone_the_park() {
+        for stall_ms in [11u64, 30, 49] {
+            let mut c = core();
+            drive(&mut c, 1, 10, SetpointMode::Active);
+            let last_ns = 9 * MS + MS / 10;
+            let mut now = last_ns;
+            let mut parked_at = None;
+            while parked_at.is_none() && now < last_ns + 1_000 * MS {
+                now += stall_ms * MS; // stopped
+                for _ in 0..5 {
+                    if mode_of(&c.step(now, None, None)) == Some(SetpointMode::Park) {
+                        parked_at.get_or_insert(now - last_ns);
+                    }
+                    now += MS;
+                }
+            }
+            let parked_at = parked_at.expect("parks");
+            assert!(
+                parked_at <= 50 * MS + 2 * (stall_ms + 5) * MS,
+                "{stall_ms}: parked {} ms after the last setpoint",
+                parked_at / MS
+            );
+        }
     }
 
     /// Latency samples only for datagrams that answer a new vehicle tick.
