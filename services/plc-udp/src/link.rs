@@ -369,6 +369,25 @@ impl LinkCore {
         self.park_datagram()
     }
 
+    /// True when plc-udp may stop repeating its final park: a status that arrived at or
+    /// after `since_ns` (when the final park was first sent) reports the PLC parking,
+    /// parked, off, in e-stop or in fault, or `status_timeout_ns` has passed since then (a
+    /// PLC that does not answer parks on its own communication timeout, which is shorter).
+    pub fn final_park_done(&self, since_ns: u64, now_ns: u64) -> bool {
+        let answered = self.plc.t_last_status_ns.is_some_and(|t| t >= since_ns)
+            && matches!(
+                self.plc.state,
+                Some(
+                    PlcState::Parking
+                        | PlcState::Parked
+                        | PlcState::Off
+                        | PlcState::EStop
+                        | PlcState::Fault
+                )
+            );
+        answered || now_ns.saturating_sub(since_ns) >= self.settings.status_timeout_ns
+    }
+
     /// True while active/hold setpoints are rewritten to park.
     pub fn park_latched(&self) -> bool {
         self.park_latched
@@ -470,6 +489,29 @@ mod tests {
         (from..to)
             .map(|k| core.step(k * MS + MS / 10, Some(&approved(k, mode)), None))
             .collect()
+    }
+
+    #[test]
+    fn the_final_park_is_repeated_until_the_plc_answers_parking_or_the_status_timeout() {
+        let mut c = core();
+        drive(&mut c, 1, 50, SetpointMode::Active);
+        c.step(50 * MS, None, Some(&status(PlcState::Active)));
+        let since = 60 * MS;
+        assert!(c.final_park(since).is_some());
+        // An old status (before the final park) that says active: not done.
+        assert!(!c.final_park_done(since, 70 * MS));
+        // Still active after the park: not done either.
+        c.step(75 * MS, None, Some(&status(PlcState::Active)));
+        assert!(!c.final_park_done(since, 76 * MS));
+        // The PLC answers parking: done.
+        c.step(80 * MS, None, Some(&status(PlcState::Parking)));
+        assert!(c.final_park_done(since, 81 * MS));
+        // Nobody answers: done once the status timeout (200 ms) has passed.
+        let mut silent = core();
+        drive(&mut silent, 1, 50, SetpointMode::Active);
+        assert!(silent.final_park(since).is_some());
+        assert!(!silent.final_park_done(since, since + 199 * MS));
+        assert!(silent.final_park_done(since, since + 200 * MS));
     }
 
     #[test]

@@ -257,9 +257,32 @@ fn run() -> anyhow::Result<()> {
             break;
         }
     }
-    // Leaving: tell the PLC to park by itself (it would on its communication timeout too).
-    if let Some(datagram) = core.final_park(monotonic_ns()) {
-        link.send(&datagram)?;
+    // Leaving: tell the PLC to park by itself, repeated every 10 ms (a send can fail, a
+    // datagram can be lost) until the PLC answers parking (or parked, off, e-stop, fault)
+    // or the status timeout has passed (the PLC then parks on its own comm timeout).
+    let since_ns = monotonic_ns();
+    let mut next_park_ns = since_ns;
+    let mut final_parks = 0u32;
+    loop {
+        let now_ns = monotonic_ns();
+        if now_ns >= next_park_ns {
+            match core.final_park(now_ns) {
+                Some(datagram) => link.send(&datagram)?,
+                None => break,
+            }
+            final_parks += 1;
+            next_park_ns = now_ns + efds_plc_udp::link::PARK_REPEAT_NS;
+        }
+        while let Some(frame) = link.receive_status(&mut receive_buffer, &mut status) {
+            core.step(monotonic_ns(), None, Some(&frame));
+        }
+        if core.final_park_done(since_ns, monotonic_ns()) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    if final_parks > 1 {
+        eprintln!("plc-udp: sent the final park {final_parks} times");
     }
     Ok(())
 }
