@@ -401,6 +401,9 @@ STAGE_HEARTBEAT = _spec("stage_heartbeat", 8, 4, 64)
 VEHICLE_MOTION_EXTERNAL = _spec("vehicle_motion_external", 2, 4, 4)
 #: The supervisor's liveness (``StageHeartbeat`` with ``stage`` = 100) to the watchdog.
 SUPERVISOR_HEARTBEAT = _spec("supervisor_heartbeat", 1, 4, 4)
+#: Emergency stops of the operator (``OperatorCommand``, kind e-stop) to the watchdog, apart
+#: from every other operator command so that no flood can push one out of a buffer.
+OPERATOR_ESTOP = _spec("operator_estop", 4, 4, 16)
 
 #: Every service of a pipeline.
 ALL_SERVICES: Tuple[ServiceSpec, ...] = (
@@ -415,6 +418,7 @@ ALL_SERVICES: Tuple[ServiceSpec, ...] = (
     STAGE_HEARTBEAT,
     VEHICLE_MOTION_EXTERNAL,
     SUPERVISOR_HEARTBEAT,
+    OPERATOR_ESTOP,
 )
 
 DriverInput.SERVICE = DRIVER_INPUT

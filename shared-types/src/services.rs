@@ -116,6 +116,12 @@ pub const VEHICLE_MOTION_EXTERNAL: ServiceSpec = spec("vehicle_motion_external",
 /// A watchdog started by a supervisor that hears nothing on it for
 /// `watchdog.supervisor_timeout_ms` parks the platform (a stopped or hung supervisor).
 pub const SUPERVISOR_HEARTBEAT: ServiceSpec = spec("supervisor_heartbeat", 1, 4, 4);
+/// Emergency stops of the operator (efds-operator estop) → watchdog, apart from every
+/// other operator command: it carries [`OperatorCommand`] (kind e-stop only) and is opened
+/// by this spec. A flood of other commands fills `operator_command`'s buffer (the oldest
+/// samples are dropped on overflow) but can never push an e-stop out of this one, which
+/// the watchdog drains first.
+pub const OPERATOR_ESTOP: ServiceSpec = spec("operator_estop", 4, 4, 16);
 /// The `stage` code of the supervisor's heartbeats (not a [`crate::StageId`]).
 pub const SUPERVISOR_STAGE_CODE: u32 = 100;
 
@@ -160,6 +166,7 @@ pub const ALL_SERVICES: &[ServiceSpec] = &[
     STAGE_HEARTBEAT,
     VEHICLE_MOTION_EXTERNAL,
     SUPERVISOR_HEARTBEAT,
+    OPERATOR_ESTOP,
 ];
 
 #[cfg(test)]

@@ -295,10 +295,20 @@ impl<S: Carried> SampleService<S> {
         scope: impl Into<ServiceScope<'a>>,
         timeout: Duration,
     ) -> Result<Self, PortError> {
+        Self::open_waiting_as(node, scope, S::SERVICE, timeout)
+    }
+
+    /// [`Self::open_waiting`] for the services of `spec`.
+    pub fn open_waiting_as<'a>(
+        node: &Node<Ipc>,
+        scope: impl Into<ServiceScope<'a>>,
+        spec: ServiceSpec,
+        timeout: Duration,
+    ) -> Result<Self, PortError> {
         let scope = scope.into();
         let deadline = std::time::Instant::now() + timeout;
         loop {
-            match Self::build(node, scope, S::SERVICE, Mode::Open) {
+            match Self::build(node, scope, spec, Mode::Open) {
                 Ok(service) => return Ok(service),
                 Err(err) if err.action != "no such service" => return Err(err),
                 Err(err) if std::time::Instant::now() >= deadline => {

@@ -22,7 +22,7 @@ use efds_runtime::signals::ShutdownFlag;
 use shared_types::{
     ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
     PlatformPose, PlcState, PlcStatus, SampleHeader, StageHeartbeat, StageId, VehicleMotion,
-    WatchdogState, WatchdogStatus, SUPERVISOR_HEARTBEAT, SUPERVISOR_STAGE_CODE,
+    WatchdogState, WatchdogStatus, OPERATOR_ESTOP, SUPERVISOR_HEARTBEAT, SUPERVISOR_STAGE_CODE,
     VEHICLE_MOTION_EXTERNAL,
 };
 
@@ -105,6 +105,11 @@ fn create_services(node: &Node<Ipc>, scope: ServiceScope<'_>) -> anyhow::Result<
             Box::new(SampleService::<PlatformPose>::create(node, scope)?),
             Box::new(SampleService::<ActuatorCommand>::create(node, scope)?),
             Box::new(SampleService::<ApprovedSetpoint>::create(node, scope)?),
+            Box::new(SampleService::<OperatorCommand>::create_as(
+                node,
+                scope,
+                OPERATOR_ESTOP,
+            )?),
             Box::new(operator),
             Box::new(heartbeats),
             Box::new(watchdog),

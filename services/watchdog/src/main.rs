@@ -14,7 +14,7 @@ use efds_runtime::stats::LoopStats;
 use efds_watchdog::Watchdog;
 use shared_types::{
     ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
-    PlcStatus, StageHeartbeat, StageId, WatchdogStatus, SUPERVISOR_HEARTBEAT,
+    PlcStatus, StageHeartbeat, StageId, WatchdogStatus, OPERATOR_ESTOP, SUPERVISOR_HEARTBEAT,
 };
 
 /// The EFDS safety watchdog (started by the supervisor).
@@ -34,6 +34,9 @@ fn run() -> anyhow::Result<()> {
     // Side inputs are passive (no listener): drained each turn, they never wake anyone.
     let operator =
         SampleService::<OperatorCommand>::open_or_create(node, prefix)?.passive_subscriber()?;
+    // The operator's e-stops come apart (no flood of other commands can push one out).
+    let estop = SampleService::<OperatorCommand>::open_or_create_as(node, prefix, OPERATOR_ESTOP)?
+        .passive_subscriber()?;
     let driver =
         SampleService::<DriverInput>::open_or_create(node, prefix)?.passive_subscriber()?;
     let plc = SampleService::<PlcStatus>::open_or_create(node, prefix)?.passive_subscriber()?;
@@ -66,7 +69,20 @@ fn run() -> anyhow::Result<()> {
         // that keeps the watchdog stepping when the chain upstream is silent.
         commands.wait(Duration::from_millis(1))?;
         // Every operator command and button edge goes into the core's queue (an e-stop
-        // first, never dropped); the next step applies them.
+        // first, never dropped); the next step applies them. E-stops first.
+        while let Some(sample) = estop.receive()? {
+            if OperatorCommandKind::from_code(sample.command) == Some(OperatorCommandKind::EStop) {
+                watchdog.push_operator(OperatorCommandKind::EStop);
+            } else {
+                unknown_operator_commands += 1;
+                if unknown_operator_commands.is_power_of_two() {
+                    eprintln!(
+                        "watchdog: refused command code {} on the e-stop channel (only 2, e-stop); {unknown_operator_commands} refused so far",
+                        sample.command
+                    );
+                }
+            }
+        }
         while let Some(sample) = operator.receive()? {
             match OperatorCommandKind::from_code(sample.command) {
                 Some(kind) => watchdog.push_operator(kind),

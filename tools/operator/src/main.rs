@@ -110,8 +110,14 @@ fn run() -> anyhow::Result<()> {
     check_timeout(send.timeout)?;
     let watchdog = SampleService::<WatchdogStatus>::open_waiting(&node, prefix, PIPELINE_WAIT)?
         .passive_subscriber()?;
+    // An e-stop goes on its own channel (no flood of other commands can push it out).
+    let channel = if kind == OperatorCommandKind::EStop {
+        shared_types::OPERATOR_ESTOP
+    } else {
+        shared_types::OPERATOR_COMMAND
+    };
     let mut operator =
-        SampleService::<OperatorCommand>::open_waiting(&node, prefix, PIPELINE_WAIT)?
+        SampleService::<OperatorCommand>::open_waiting_as(&node, prefix, channel, PIPELINE_WAIT)?
             .publisher()?;
     operator.publish(OperatorCommand {
         header: SampleHeader::for_sample::<OperatorCommand>(0, monotonic_ns()),
