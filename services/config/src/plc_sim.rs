@@ -43,6 +43,10 @@ pub struct PlcSimParams in "plc_sim" |s| {
     /// Relative margin on the speed and acceleration limits before a violation is
     /// counted (on top of the exact 0.01 mm quantisation allowance), e.g. 0.01 = 1 %.
     limit_tolerance_ratio: f64 = 0.01, in_range(0.0, 1.0);
+    /// Allowance of the receive-time speed check for the host's and the network's
+    /// scheduling, ms: a setpoint must be within reach of each of the last ones received
+    /// over the time between their arrivals plus one 1 ms step plus this.
+    receive_jitter_ms: f64 = 1.0, in_range(0.0, 100.0);
     /// A switch to mode active with a setpoint farther than this from the actual stroke
     /// is a jump (a violation), m.
     mode_change_tolerance_m: f64 = 0.001, in_range(0.0, 0.35);

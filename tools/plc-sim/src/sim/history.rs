@@ -20,6 +20,8 @@ pub(crate) struct Sample {
     pub(crate) stroke_m: [f64; SLOTS],
     /// (roll, pitch) the strokes make, rad, when the judge knows the mechanism.
     pub(crate) tilt_rad: Option<(f64, f64)>,
+    /// The simulation step the datagram arrived in (its kernel receive stamp's step).
+    pub(crate) step: u64,
 }
 
 impl History {

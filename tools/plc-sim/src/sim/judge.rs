@@ -193,6 +193,7 @@ impl PlcSim {
                 t_origin_ns: setpoint.t_origin_ns,
                 stroke_m,
                 tilt_rad,
+                step: self.steps,
             });
         }
         self.target_m = stroke_m;
@@ -340,6 +341,7 @@ impl PlcSim {
                 t_origin_ns: setpoint.t_origin_ns,
                 stroke_m,
                 tilt_rad,
+                step: self.steps,
             });
             return;
         };
@@ -357,12 +359,14 @@ impl PlcSim {
         }
         let interval_ns = self.interval_ns(&previous, setpoint);
         let tilt_rad = self.tilt_of(&stroke_m);
+        self.check_receive_speed(setpoint, &stroke_m);
         self.history.push(Sample {
             t_ns: previous.t_ns.saturating_add(interval_ns),
             sequence: setpoint.sequence,
             t_origin_ns: setpoint.t_origin_ns,
             stroke_m,
             tilt_rad,
+            step: self.steps,
         });
         let n = self.settings.actuator_count;
         let relative = 1.0 + self.settings.params.limit_tolerance_ratio;
@@ -420,6 +424,45 @@ impl PlcSim {
                 Some(index),
                 acceleration_m_s2,
                 Some(acceleration_limit_m_s2),
+            );
+        }
+    }
+
+    /// The stream judged on the PLC's own clock: the new strokes must be within reach of
+    /// each setpoint still in the history at the speed limit over the time between their
+    /// arrivals (whole steps), plus one step (the arrivals' resolution) and
+    /// `plc_sim.receive_jitter_ms` (the host's and the network's scheduling), plus two
+    /// roundings. A burst (several setpoints arriving within a step or two) breaks it from
+    /// a few datagrams back, however the origin stamps are spaced.
+    pub(super) fn check_receive_speed(&mut self, setpoint: &Setpoint, stroke_m: &[f64; SLOTS]) {
+        let n = self.settings.actuator_count;
+        let relative = 1.0 + self.settings.params.limit_tolerance_ratio;
+        let speed_m_s = self.settings.params.max_speed_m_s * relative;
+        let jitter_s = self.settings.params.receive_jitter_ms * 1e-3;
+        let step_s = STEP_NS as f64 * 1e-9;
+        let mut worst: Option<(usize, f64, f64)> = None;
+        for age in 0..RECEIVE_REACH_DEPTH {
+            let Some(before) = self.history.back(age).copied() else {
+                break;
+            };
+            let elapsed_s = self.steps.saturating_sub(before.step) as f64 * step_s;
+            let window_s = elapsed_s + step_s + jitter_s;
+            let allowed_m = speed_m_s * window_s + 2.0 * UNIT_M;
+            for index in 0..n {
+                let moved_m = (stroke_m[index] - before.stroke_m[index]).abs();
+                if moved_m > allowed_m && worst.is_none_or(|(_, m, _)| moved_m / window_s > m) {
+                    worst = Some((index, moved_m / window_s, allowed_m / window_s));
+                }
+            }
+        }
+        if let Some((index, value, limit)) = worst {
+            self.fault_bits |= fault_bits::LIMIT_VIOLATION;
+            self.violation(
+                setpoint,
+                ViolationKind::ReceiveSpeed,
+                Some(index),
+                value,
+                Some(limit),
             );
         }
     }
@@ -482,6 +525,10 @@ impl PlcSim {
 }
 
 /// The index and value of the element with the largest magnitude above `limit`, if any.
+/// How many earlier setpoints the receive-time speed check compares with (at most the
+/// history's capacity).
+const RECEIVE_REACH_DEPTH: usize = 16;
+
 fn worst_above(values: impl Iterator<Item = f64>, limit: f64) -> Option<(usize, f64)> {
     values
         .enumerate()

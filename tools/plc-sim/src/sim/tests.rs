@@ -824,3 +824,75 @@ fn a_power_cycle_restarts_the_status_sequence_and_refuses_active_until_a_park() 
     }
     assert_eq!(s.state(), State::Parked);
 }
+
+/// The stream judged on arrival: 20 setpoints 1 ms apart by their origin stamps, 0.9 mm
+/// each (0.9 m/s: no speed violation on the stamps) but all arriving within one step (a
+/// burst after a stall of the host): receive-speed violations, none on the stamps.
+#[test]
+fn a_burst_that_the_origin_stamps_hide_is_a_receive_speed_violation() {
+    let mut sim = sim();
+    stream(&mut sim, 1, 5, |_| MIDDLE_UNITS);
+    for k in 0..20u32 {
+        let sequence = 6 + k;
+        let units = MIDDLE_UNITS + 90 * (k as i32 + 1);
+        assert_eq!(
+            sim.on_datagram(&active(sequence, units)),
+            Disposition::Accepted
+        );
+    }
+    sim.step();
+    assert_eq!(sim.violations(ViolationKind::Speed), 0);
+    assert_eq!(sim.violations(ViolationKind::Acceleration), 0);
+    // 0.9 mm per datagram: from 4 datagrams back (3.6 mm) beyond 1.01 m/s over the
+    // 2 ms window (one step + 1 ms allowance) plus 0.02 mm.
+    assert!(
+        sim.violations(ViolationKind::ReceiveSpeed) >= 15,
+        "{}",
+        sim.violations(ViolationKind::ReceiveSpeed)
+    );
+    let first = sim
+        .first_violations()
+        .iter()
+        .find(|v| v.kind == ViolationKind::ReceiveSpeed)
+        .copied()
+        .unwrap();
+    assert!(first.value > first.limit.unwrap());
+}
+
+/// A healthy stream at 0.9 m/s with the arrival jitter of a real host: now and then two
+/// datagrams in one step and none in the next, and after an 80 ms gap of the sender a
+/// step of 72 mm (0.9 m/s over the gap): within reach on arrival, no violation.
+#[test]
+fn arrival_jitter_and_a_paused_sender_within_reach_are_no_violation() {
+    let mut sim = sim();
+    let mut units = MIDDLE_UNITS - 8_000;
+    let mut sequence = 1;
+    for k in 0..200u32 {
+        units += 90;
+        assert_eq!(
+            sim.on_datagram(&active(sequence, units)),
+            Disposition::Accepted
+        );
+        sequence += 1;
+        // Every 7th datagram arrives late, in the same step as the next one.
+        if k % 7 != 3 {
+            sim.step();
+        }
+    }
+    for _ in 0..80 {
+        sim.step();
+    }
+    units += 90 * 80;
+    let gap_sequence = sequence + 80;
+    let bytes = setpoint_v1(
+        Mode::Active,
+        gap_sequence,
+        u64::from(gap_sequence) * 1_000_000,
+        3,
+        [units, units, units, 0, 0, 0],
+    );
+    assert_eq!(sim.on_datagram(&bytes), Disposition::Accepted);
+    sim.step();
+    assert_eq!(sim.violations(ViolationKind::ReceiveSpeed), 0);
+    assert_eq!(sim.violations(ViolationKind::Speed), 0);
+}

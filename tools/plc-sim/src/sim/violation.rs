@@ -26,11 +26,16 @@ pub enum ViolationKind {
     Tilt,
     /// The roll or pitch rate of the active strokes is beyond `plc_sim.max_tilt_rate_deg_s`.
     TiltRate,
+    /// An active setpoint farther from one of the last ones received than the speed limit
+    /// allows over the time between their **arrivals** (the 1 ms steps of their kernel
+    /// receive stamps, plus one step and `plc_sim.receive_jitter_ms`): a burst, or a jump
+    /// that the origin stamps hide.
+    ReceiveSpeed,
 }
 
 impl ViolationKind {
     /// Every kind.
-    pub const ALL: [ViolationKind; 10] = [
+    pub const ALL: [ViolationKind; 11] = [
         ViolationKind::ActuatorCount,
         ViolationKind::StrokeRange,
         ViolationKind::Speed,
@@ -41,6 +46,7 @@ impl ViolationKind {
         ViolationKind::OriginTime,
         ViolationKind::Tilt,
         ViolationKind::TiltRate,
+        ViolationKind::ReceiveSpeed,
     ];
 
     /// The name used in reports.
@@ -56,6 +62,7 @@ impl ViolationKind {
             ViolationKind::OriginTime => "origin-time",
             ViolationKind::Tilt => "tilt",
             ViolationKind::TiltRate => "tilt-rate",
+            ViolationKind::ReceiveSpeed => "receive-speed",
         }
     }
 
@@ -71,6 +78,7 @@ impl ViolationKind {
             ViolationKind::OriginTime => 7,
             ViolationKind::Tilt => 8,
             ViolationKind::TiltRate => 9,
+            ViolationKind::ReceiveSpeed => 10,
         }
     }
 }
