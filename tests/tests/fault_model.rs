@@ -327,7 +327,7 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
         // `persistent_breach_commands` commands (1 ms each).
         let persistent_s = f64::from(config.watchdog.persistent_breach_commands) * 1e-3;
         // A drift breaches only when it has crept past the limit: within the injection.
-        let detect_limit_s = if *fault == "drift-tilt" {
+        let detect_limit_s = if *fault == "drift-tilt" || *fault == "cruise" {
             f64::from(count) * 1e-3
         } else {
             persistent_s
@@ -471,6 +471,25 @@ fn a_publisher_replacing_the_ik_that_tilts_the_strokes_apart_never_tilts_the_pla
 /// those strokes make: nothing but the tilt itself is wrong once it creeps past 7°. The
 /// watchdog refuses the commands beyond the limit (its path holds within it) and faults
 /// on the tilt when that persists; plc-sim's own kinematics sees no tilt violation.
+/// A publisher replacing the IK accelerates all strokes up at 10 m/s² to 0.9 m/s and
+/// cruises toward 330 mm with a consistent pose, then stops: the command goes stale at
+/// speed near the stroke margin. The approved path kept its stopping distance to the
+/// margin and brakes within the acceleration and jerk limits (plc-sim: no speed,
+/// acceleration or range violation); the watchdog faults (stale, or the real IK's jump
+/// back when it resumes, or the command running out of the range) and parks.
+#[test]
+fn a_command_cruising_into_the_stroke_margin_then_stale_brakes_within_the_limits() {
+    buggy_upstream(
+        "actuator-command",
+        Some("ik"),
+        &[(
+            "cruise",
+            &["stale", "spike", "stroke", "pose-mismatch", "tilt", "tilt-rate", "stroke-acceleration"],
+            230,
+        )],
+    );
+}
+
 #[test]
 fn a_consistent_command_drifting_past_the_tilt_limit_never_tilts_the_platform() {
     buggy_upstream(

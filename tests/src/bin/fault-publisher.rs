@@ -42,6 +42,11 @@ enum Fault {
     /// Actuator commands only: a +100 mm step on one actuator whose origin time lies
     /// 50 ms in the future (a foreign or broken clock that would make it look fresh).
     FutureStep,
+    /// Actuator commands only: all three strokes heave up, accelerating at 10 m/s² to
+    /// 0.9 m/s and cruising toward 330 mm (inside the range, 15 mm short of the stroke
+    /// margin's edge), pose and rates from forward kinematics; then the stream stops (the
+    /// command goes stale at speed, close to the margin).
+    Cruise,
 }
 
 /// Send corrupted samples on a model output service.
@@ -95,6 +100,10 @@ const TILT_APART_SPEED_M_S: f64 = 0.9;
 const BACKWARDS_TICKS: u64 = 50;
 /// Stroke speed of each of the two actuators of the drifting tilt, m/s.
 const DRIFT_SPEED_M_S: f64 = 0.04;
+/// The cruise: acceleration, speed and the stroke it heads for.
+const CRUISE_ACCELERATION_M_S2: f64 = 10.0;
+const CRUISE_SPEED_M_S: f64 = 0.9;
+const CRUISE_TO_M: f64 = 0.33;
 /// How far in the future the future-step sample's origin is, ns.
 const FUTURE_BY_NS: u64 = 50_000_000;
 
@@ -138,16 +147,44 @@ fn run() -> anyhow::Result<()> {
                     c.stroke_velocity_m_s[2] = -DRIFT_SPEED_M_S;
                     let n = c.actuator_count as usize;
                     // The pose its strokes make, and the rates from 1 ms ahead.
-                    if let (Ok(now), Ok(ahead)) = (
-                        fk.borrow_mut().forward(&c.stroke_m[..n]),
-                        fk.borrow_mut().forward(
-                            &[
-                                c.stroke_m[0],
-                                c.stroke_m[1] + DRIFT_SPEED_M_S * 1e-3,
-                                c.stroke_m[2] - DRIFT_SPEED_M_S * 1e-3,
-                            ][..n],
-                        ),
-                    ) {
+                    let ahead_m = [
+                        c.stroke_m[0],
+                        c.stroke_m[1] + DRIFT_SPEED_M_S * 1e-3,
+                        c.stroke_m[2] - DRIFT_SPEED_M_S * 1e-3,
+                    ];
+                    let now = fk.borrow_mut().forward(&c.stroke_m[..n]);
+                    let ahead = fk.borrow_mut().forward(&ahead_m[..n]);
+                    if let (Ok(now), Ok(ahead)) = (now, ahead) {
+                        c.pose = now.pose;
+                        c.rate = shared_types::PoseRate6 {
+                            roll_rad_s: (ahead.pose.roll_rad - now.pose.roll_rad) * 1e3,
+                            pitch_rad_s: (ahead.pose.pitch_rad - now.pose.pitch_rad) * 1e3,
+                            heave_m_s: (ahead.pose.heave_m - now.pose.heave_m) * 1e3,
+                            ..shared_types::PoseRate6::default()
+                        };
+                    }
+                }
+                Fault::Cruise => {
+                    let t_s = f64::from(k + 1) * 1e-3;
+                    let ramp_s = CRUISE_SPEED_M_S / CRUISE_ACCELERATION_M_S2;
+                    let (moved_m, speed_m_s) = if t_s < ramp_s {
+                        (0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s, CRUISE_ACCELERATION_M_S2 * t_s)
+                    } else {
+                        (
+                            0.5 * CRUISE_SPEED_M_S * ramp_s + CRUISE_SPEED_M_S * (t_s - ramp_s),
+                            CRUISE_SPEED_M_S,
+                        )
+                    };
+                    let n = c.actuator_count as usize;
+                    let mut ahead_m = c.stroke_m;
+                    for i in 0..n {
+                        c.stroke_m[i] = (c.stroke_m[i] + moved_m).min(CRUISE_TO_M);
+                        c.stroke_velocity_m_s[i] = speed_m_s;
+                        ahead_m[i] = c.stroke_m[i] + speed_m_s * 1e-3;
+                    }
+                    let now = fk.borrow_mut().forward(&c.stroke_m[..n]);
+                    let ahead = fk.borrow_mut().forward(&ahead_m[..n]);
+                    if let (Ok(now), Ok(ahead)) = (now, ahead) {
                         c.pose = now.pose;
                         c.rate = shared_types::PoseRate6 {
                             roll_rad_s: (ahead.pose.roll_rad - now.pose.roll_rad) * 1e3,
@@ -176,6 +213,7 @@ fn run() -> anyhow::Result<()> {
             | Fault::Backwards
             | Fault::TiltApart
             | Fault::DriftTilt
+            | Fault::Cruise
             | Fault::FutureStep => {}
         }),
         Target::VehicleMotion => {
@@ -189,6 +227,7 @@ fn run() -> anyhow::Result<()> {
                 | Fault::Backwards
                 | Fault::TiltApart
                 | Fault::DriftTilt
+                | Fault::Cruise
                 | Fault::FutureStep => {}
             })
         }
@@ -242,7 +281,10 @@ fn inject<S: Carried>(
         }
         // Tilt-apart keeps the stroke template of the first sample (the real stream is
         // replaced); the other faults corrupt the newest real sample.
-        let mut sample = if matches!(args.fault, Fault::TiltApart | Fault::DriftTilt) {
+        let mut sample = if matches!(
+            args.fault,
+            Fault::TiltApart | Fault::DriftTilt | Fault::Cruise
+        ) {
             first_template
         } else {
             template
