@@ -484,7 +484,15 @@ fn a_command_cruising_into_the_stroke_margin_then_stale_brakes_within_the_limits
         Some("ik"),
         &[(
             "cruise",
-            &["stale", "spike", "stroke", "pose-mismatch", "tilt", "tilt-rate", "stroke-acceleration"],
+            &[
+                "stale",
+                "spike",
+                "stroke",
+                "pose-mismatch",
+                "tilt",
+                "tilt-rate",
+                "stroke-acceleration",
+            ],
             230,
         )],
     );

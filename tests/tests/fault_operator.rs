@@ -81,15 +81,11 @@ fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_be
         .expect("operator_command")
         .publisher()
         .expect("a publisher");
-    let mut estop = SampleService::<OperatorCommand>::open_waiting_as(
-        &node,
-        scope,
-        OPERATOR_ESTOP,
-        WAIT,
-    )
-    .expect("operator_estop")
-    .publisher()
-    .expect("an e-stop publisher");
+    let mut estop =
+        SampleService::<OperatorCommand>::open_waiting_as(&node, scope, OPERATOR_ESTOP, WAIT)
+            .expect("operator_estop")
+            .publisher()
+            .expect("an e-stop publisher");
     for k in 0..200 {
         let kind = if k % 2 == 0 {
             OperatorCommandKind::Start
@@ -98,7 +94,9 @@ fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_be
         };
         flood.publish(command(kind)).expect("flood");
         if k == 100 {
-            estop.publish(command(OperatorCommandKind::EStop)).expect("e-stop");
+            estop
+                .publish(command(OperatorCommandKind::EStop))
+                .expect("e-stop");
         }
     }
     std::thread::sleep(Duration::from_millis(300));
@@ -117,7 +115,10 @@ fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_be
     // parked (if the drive happened to stand at the middle); nothing moves.
     let reset = rig.operator(&["reset", "--wait", "stopped", "--timeout", "5"]);
     let after_reset = status(&rig);
-    let state = after_reset["watchdog"]["state"].as_str().unwrap_or("?").to_string();
+    let state = after_reset["watchdog"]["state"]
+        .as_str()
+        .unwrap_or("?")
+        .to_string();
     eprintln!(
         "reset: {} | {}",
         String::from_utf8_lossy(&reset.stdout).trim(),
@@ -147,7 +148,10 @@ fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_be
         std::thread::sleep(Duration::from_millis(500));
         let refused = status(&rig);
         assert_eq!(refused["watchdog"]["state"], "stopped", "{refused}");
-        assert_eq!(refused["watchdog"]["start_refusal"], "not-parked", "{refused}");
+        assert_eq!(
+            refused["watchdog"]["start_refusal"], "not-parked",
+            "{refused}"
+        );
         rig.operator_until("park", "parked", 20.0);
     }
     rig.operator_until("start", "active", 20.0);
@@ -249,7 +253,10 @@ fn a_start_while_the_plc_is_still_parking_is_refused_with_its_reason() {
     std::thread::sleep(Duration::from_millis(2000));
     rig.operator_until("park", "parked", 20.0);
     let at_park = status(&rig);
-    let plc_state = at_park["plc_link"]["plc_state"].as_str().unwrap_or("?").to_string();
+    let plc_state = at_park["plc_link"]["plc_state"]
+        .as_str()
+        .unwrap_or("?")
+        .to_string();
     let off_mm = at_park["plc_link"]["actual_stroke_m"]
         .as_array()
         .map(|a| {

@@ -168,7 +168,10 @@ fn run() -> anyhow::Result<()> {
                     let t_s = f64::from(k + 1) * 1e-3;
                     let ramp_s = CRUISE_SPEED_M_S / CRUISE_ACCELERATION_M_S2;
                     let (moved_m, speed_m_s) = if t_s < ramp_s {
-                        (0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s, CRUISE_ACCELERATION_M_S2 * t_s)
+                        (
+                            0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s,
+                            CRUISE_ACCELERATION_M_S2 * t_s,
+                        )
                     } else {
                         (
                             0.5 * CRUISE_SPEED_M_S * ramp_s + CRUISE_SPEED_M_S * (t_s - ramp_s),
@@ -176,11 +179,16 @@ fn run() -> anyhow::Result<()> {
                         )
                     };
                     let n = c.actuator_count as usize;
+                    for (stroke_m, velocity_m_s) in c.stroke_m[..n]
+                        .iter_mut()
+                        .zip(&mut c.stroke_velocity_m_s[..n])
+                    {
+                        *stroke_m = (*stroke_m + moved_m).min(CRUISE_TO_M);
+                        *velocity_m_s = speed_m_s;
+                    }
                     let mut ahead_m = c.stroke_m;
-                    for i in 0..n {
-                        c.stroke_m[i] = (c.stroke_m[i] + moved_m).min(CRUISE_TO_M);
-                        c.stroke_velocity_m_s[i] = speed_m_s;
-                        ahead_m[i] = c.stroke_m[i] + speed_m_s * 1e-3;
+                    for stroke_m in &mut ahead_m[..n] {
+                        *stroke_m += speed_m_s * 1e-3;
                     }
                     let now = fk.borrow_mut().forward(&c.stroke_m[..n]);
                     let ahead = fk.borrow_mut().forward(&ahead_m[..n]);
