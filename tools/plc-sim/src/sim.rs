@@ -194,7 +194,10 @@ impl PlcSim {
         Ok(Self {
             comm_timeout_steps: steps_for(params.comm_timeout_ms),
             status_period_steps: steps_for(params.status_period_ms),
-            history: History::with_capacity(2 * acceleration_half_window + 1),
+            // Deep enough for the acceleration windows and the receive-time speed check.
+            history: History::with_capacity(
+                (2 * acceleration_half_window + 1).max(judge::RECEIVE_REACH_DEPTH + 1),
+            ),
             acceleration_half_window,
             own_stop_grace_until_step: 0,
             attitude: RpsAttitude::new(&settings.platform),

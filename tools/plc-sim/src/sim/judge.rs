@@ -527,7 +527,7 @@ impl PlcSim {
 /// The index and value of the element with the largest magnitude above `limit`, if any.
 /// How many earlier setpoints the receive-time speed check compares with (at most the
 /// history's capacity).
-const RECEIVE_REACH_DEPTH: usize = 16;
+pub(super) const RECEIVE_REACH_DEPTH: usize = 64;
 
 fn worst_above(values: impl Iterator<Item = f64>, limit: f64) -> Option<(usize, f64)> {
     values

@@ -831,25 +831,32 @@ fn a_power_cycle_restarts_the_status_sequence_and_refuses_active_until_a_park() 
 #[test]
 fn a_burst_that_the_origin_stamps_hide_is_a_receive_speed_violation() {
     let mut sim = sim();
-    stream(&mut sim, 1, 5, |_| MIDDLE_UNITS);
-    for k in 0..20u32 {
-        let sequence = 6 + k;
-        let units = MIDDLE_UNITS + 90 * (k as i32 + 1);
-        assert_eq!(
-            sim.on_datagram(&active(sequence, units)),
-            Disposition::Accepted
-        );
+    // Still at the middle, one datagram per step ...
+    let next = stream(&mut sim, 1, 20, |_| MIDDLE_UNITS);
+    assert_eq!(sim.report().violations, 0, "{:?}", sim.first_violations());
+    // ... then 20 more, 1 ms apart by their stamps and 0.09 mm each (0.09 m/s: within
+    // every limit on the stamps), all arriving within one step, and 20 more like them.
+    let mut units = MIDDLE_UNITS;
+    let mut sequence = next;
+    for _ in 0..2 {
+        for _ in 0..20 {
+            units += 9;
+            assert_eq!(
+                sim.on_datagram(&active(sequence, units)),
+                Disposition::Accepted
+            );
+            sequence += 1;
+        }
+        sim.step();
     }
-    sim.step();
     assert_eq!(sim.violations(ViolationKind::Speed), 0);
     assert_eq!(sim.violations(ViolationKind::Acceleration), 0);
-    // 0.9 mm per datagram: from 4 datagrams back (3.6 mm) beyond 1.01 m/s over the
-    // 2 ms window (one step + 1 ms allowance) plus 0.02 mm.
-    assert!(
-        sim.violations(ViolationKind::ReceiveSpeed) >= 15,
-        "{}",
-        sim.violations(ViolationKind::ReceiveSpeed)
-    );
+    // 40 × 0.09 mm = 3.6 mm arrived within two steps: from the first of the second
+    // burst back to the first of the first (1.8 mm over one elapsed step) the window is
+    // 3 ms (elapsed, one step of resolution, 1 ms allowance) → 3.05 mm allowed; 3.6 mm
+    // at the end of the second burst is beyond it.
+    let receive = sim.violations(ViolationKind::ReceiveSpeed);
+    assert!(receive >= 1, "{receive}: {:?}", sim.first_violations());
     let first = sim
         .first_violations()
         .iter()
@@ -869,12 +876,16 @@ fn arrival_jitter_and_a_paused_sender_within_reach_are_no_violation() {
     let mut sequence = 1;
     for k in 0..200u32 {
         units += 90;
+        // Every 7th datagram arrives late: its own step stays empty, and it arrives in
+        // the same step as the next one.
+        if k % 7 == 3 {
+            sim.step();
+        }
         assert_eq!(
             sim.on_datagram(&active(sequence, units)),
             Disposition::Accepted
         );
         sequence += 1;
-        // Every 7th datagram arrives late, in the same step as the next one.
         if k % 7 != 3 {
             sim.step();
         }
