@@ -303,6 +303,61 @@ fn sigstop_longer_than_the_stale_limit_faults_parks_and_recovers_on_operator_com
     check_report("SIGSTOP vehicle, mca, ik", &report);
 }
 
+/// Periodic starvation of the watchdog with a dead upstream: the vehicle is stopped, and
+/// the watchdog itself is stopped for 11–49 ms again and again with 2 ms to run in
+/// between (every stall longer than the 10 ms freshness limit). It forgives its own stall
+/// once, not every time: it still faults within park-after-stale plus one stall (and the
+/// scheduling margin), and parks at the middle with zero violations. (A stall can also let
+/// plc-udp park the PLC on the silence first, and the watchdog then faults on the PLC not
+/// following: just as safe, also accepted.)
+#[test]
+fn periodic_starvation_of_the_watchdog_with_a_dead_upstream_still_faults() {
+    let _slot = drive_slot();
+    let rig = TestRig::new("starve-watchdog", EXTRA);
+    let config = rig.load_config();
+    let report_path = report_arg(&rig);
+    let mut supervisor =
+        rig.spawn_supervisor(&["--duration", "120", "--quiet", "--report", &report_path]);
+    let vehicle = child_pid(supervisor.id(), "vehicle", Duration::from_secs(20)).expect("started");
+    let watchdog =
+        child_pid(supervisor.id(), "watchdog", Duration::from_secs(20)).expect("started");
+    rig.operator_until("start", "active", 20.0);
+    let watch = rig.spawn_watch(15.0);
+    std::thread::sleep(Duration::from_millis(300));
+    let t_inject_ns = monotonic_ns();
+    signal(vehicle, "STOP");
+    let stalls_ms = [37_u64, 11, 49, 23, 41, 17, 29, 45, 13, 33];
+    let mut starved_ms = 0;
+    for stall in stalls_ms.iter().cycle().take(20) {
+        signal(watchdog, "STOP");
+        std::thread::sleep(Duration::from_millis(*stall));
+        signal(watchdog, "CONT");
+        std::thread::sleep(Duration::from_millis(2));
+        starved_ms += stall + 2;
+    }
+    signal(vehicle, "CONT");
+    let watch = finish_watch(watch);
+    // Within park-after-stale, plus the first stall (forgiven), plus one more stall.
+    let limit_s = config.watchdog.park_after_stale_ms * 1e-3 + 2.0 * 0.049 + 0.002;
+    check_case(
+        &rig,
+        &format!("watchdog starved 11-49 ms x20 ({starved_ms} ms), vehicle stopped"),
+        &watch,
+        t_inject_ns,
+        &["fault"],
+        &["stale", "-"],
+        limit_s,
+    );
+    let reason = watch["fault"]["reason"].as_str().unwrap_or("-");
+    assert!(reason == "stale-input" || reason == "plc-fault", "{watch}");
+    wait_fault_park(&rig, 20.0);
+    rig.operator_until("reset", "parked", 10.0);
+    signal(supervisor.id(), "TERM");
+    let _ = supervisor.wait();
+    let report = read_json(std::path::Path::new(&report_path));
+    check_report("watchdog starved", &report);
+}
+
 /// One buggy-upstream drive: each gross corruption is answered by a fault of the
 /// expected kind and a reset + start; the mild ones (stale, backwards) are refused and
 /// counted while the real stream keeps the platform active.
