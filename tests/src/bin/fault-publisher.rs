@@ -139,18 +139,29 @@ fn run() -> anyhow::Result<()> {
                 }
                 Fault::OutOfRange => c.stroke_m[1] = stroke_max_m + 0.01,
                 Fault::DriftTilt => {
-                    let apart_m = DRIFT_SPEED_M_S * 1e-3 * f64::from(k + 1);
+                    // From rest: 10 m/s² up to the drift speed (4 ms), then steady, so
+                    // that nothing but the tilt itself is ever beyond a limit.
+                    let t_s = f64::from(k + 1) * 1e-3;
+                    let ramp_s = DRIFT_SPEED_M_S / CRUISE_ACCELERATION_M_S2;
+                    let (apart_m, speed_m_s) = if t_s < ramp_s {
+                        (0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s, CRUISE_ACCELERATION_M_S2 * t_s)
+                    } else {
+                        (
+                            0.5 * DRIFT_SPEED_M_S * ramp_s + DRIFT_SPEED_M_S * (t_s - ramp_s),
+                            DRIFT_SPEED_M_S,
+                        )
+                    };
                     c.stroke_m[1] += apart_m;
                     c.stroke_m[2] -= apart_m;
                     c.stroke_velocity_m_s[0] = 0.0;
-                    c.stroke_velocity_m_s[1] = DRIFT_SPEED_M_S;
-                    c.stroke_velocity_m_s[2] = -DRIFT_SPEED_M_S;
+                    c.stroke_velocity_m_s[1] = speed_m_s;
+                    c.stroke_velocity_m_s[2] = -speed_m_s;
                     let n = c.actuator_count as usize;
                     // The pose its strokes make, and the rates from 1 ms ahead.
                     let ahead_m = [
                         c.stroke_m[0],
-                        c.stroke_m[1] + DRIFT_SPEED_M_S * 1e-3,
-                        c.stroke_m[2] - DRIFT_SPEED_M_S * 1e-3,
+                        c.stroke_m[1] + speed_m_s * 1e-3,
+                        c.stroke_m[2] - speed_m_s * 1e-3,
                     ];
                     let now = fk.borrow_mut().forward(&c.stroke_m[..n]);
                     let ahead = fk.borrow_mut().forward(&ahead_m[..n]);
