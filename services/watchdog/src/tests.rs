@@ -2438,3 +2438,77 @@ fn after_a_plc_power_cycle_a_start_waits_for_the_plc_parked_at_the_middle() {
     );
     assert_eq!(wd.state(), WatchdogState::SoftStart);
 }
+
+/// Commands heaving up to a steady 0.5 m/s (all three strokes) whose origin stamps jitter by up to
+/// ±0.4 ms around the 1 ms grid (a publisher on an ordinary thread), each taken 0.05 to
+/// 0.65 ms after its stamp: judged on the setpoints' own stamps as a PLC judges them
+/// (second difference over two windows of five intervals), the approved stream keeps the
+/// acceleration limit.
+#[test]
+#[ignore = "open finding (issue Safety, round 2): with jittered or late origin stamps the path covers min(wall, stamp gap, 2 periods) per command step, so its steps do not match the stamps it carries: 64.7 m/s² on the stamps at 0.5 m/s, see docs/safety.md"]
+fn jittered_command_stamps_keep_the_acceleration_limit_on_the_setpoint_stamps() {
+    let limit = WatchdogParams::default().max_stroke_acceleration_m_s2;
+    for (speed_m_s, ramp_m_s2) in [(0.5, 5.0), (0.9, 10.0)] {
+        let mut wd = watchdog();
+        let mut tick = still_to_active(&mut wd);
+        let jitter_ns = |k: u64| ((k * 7919) % 801) as i64 * 1000 - 400_000;
+        let latency_ns = |k: u64| 50_000 + (k * 104_729) % 600_000;
+        let start_tick = tick;
+        let mut stamps: Vec<(u64, f64)> = Vec::new();
+        let mut last_now = 0;
+        // Toward 0.33 m, then the commands stop (the path brakes before the margin on
+        // its own clock, stepped about every millisecond).
+        for _ in 0..600 {
+            tick += 1;
+            let k = tick - start_tick;
+            let t_s = k as f64 * 1e-3;
+            let ramp_s = speed_m_s / ramp_m_s2;
+            let (moved_m, v) = if t_s < ramp_s {
+                (0.5 * ramp_m_s2 * t_s * t_s, ramp_m_s2 * t_s)
+            } else {
+                (
+                    0.5 * speed_m_s * ramp_s + speed_m_s * (t_s - ramp_s),
+                    speed_m_s,
+                )
+            };
+            let out = if 0.175 + moved_m < 0.33 {
+                let mut c = command(tick, [0.175 + moved_m; 3], [v; 3]);
+                // Every 37th a 3 ms late publish.
+                let late = if k.is_multiple_of(37) { 3_000_000 } else { 0 };
+                let origin = (tick * PERIOD_NS) as i64 + jitter_ns(k) + late;
+                c.header.t_origin_ns = origin as u64;
+                let now = (c.header.t_origin_ns + latency_ns(k)).max(last_now + 1);
+                last_now = now;
+                wd.step(now, None, Some(&c), None)
+            } else {
+                let now = (tick * PERIOD_NS + latency_ns(k)).max(last_now + 1);
+                last_now = now;
+                wd.step(now, None, None, None)
+            };
+            stamps.push((out.setpoint.header.t_origin_ns, out.setpoint.stroke_m[0]));
+        }
+        let half = 5;
+        let mut worst = (0.0_f64, 0);
+        for i in 2 * half..stamps.len() {
+            let (t2, x2) = stamps[i];
+            let (t1, x1) = stamps[i - half];
+            let (t0, x0) = stamps[i - 2 * half];
+            if t2 <= t1 || t1 <= t0 {
+                continue;
+            }
+            let late_s = (t2 - t1) as f64 * 1e-9;
+            let early_s = (t1 - t0) as f64 * 1e-9;
+            let centre_s = 0.5 * (late_s + early_s);
+            let a = ((x2 - x1) / late_s - (x1 - x0) / early_s) / centre_s;
+            if a.abs() > worst.0 {
+                worst = (a.abs(), i);
+            }
+        }
+        assert!(
+            worst.0 <= limit * 1.01 + 2.0,
+            "{speed_m_s} m/s: acceleration on the stamps {:.1} m/s² at setpoint {}, limit {limit}",
+            worst.0,
+            worst.1
+        );
+    }
+}

@@ -35,7 +35,7 @@ enum Fault {
     /// speed limit, velocities to match) while the pose and rates stay those of the last
     /// real command: the foreign publisher of the safety review, ~85 °/s of roll.
     TiltApart,
-    /// Actuator commands only: strokes 2 and 3 drift apart slowly (40 mm/s each, ~3.8 °/s of roll) and the
+    /// Actuator commands only: strokes 2 and 3 drift apart (0.1 m/s each, ~9.6 °/s of roll, a third of the rate limit) and the
     /// command reports exactly the pose and rates its strokes make (forward kinematics):
     /// a consistent-looking command that creeps past the 7° tilt limit.
     DriftTilt,
@@ -99,7 +99,7 @@ const TILT_APART_SPEED_M_S: f64 = 0.9;
 /// How many ticks a backwards sample goes back.
 const BACKWARDS_TICKS: u64 = 50;
 /// Stroke speed of each of the two actuators of the drifting tilt, m/s.
-const DRIFT_SPEED_M_S: f64 = 0.04;
+const DRIFT_SPEED_M_S: f64 = 0.1;
 /// The cruise: acceleration, speed and the stroke it heads for.
 const CRUISE_ACCELERATION_M_S2: f64 = 10.0;
 const CRUISE_SPEED_M_S: f64 = 0.9;
@@ -144,7 +144,10 @@ fn run() -> anyhow::Result<()> {
                     let t_s = f64::from(k + 1) * 1e-3;
                     let ramp_s = DRIFT_SPEED_M_S / CRUISE_ACCELERATION_M_S2;
                     let (apart_m, speed_m_s) = if t_s < ramp_s {
-                        (0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s, CRUISE_ACCELERATION_M_S2 * t_s)
+                        (
+                            0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s,
+                            CRUISE_ACCELERATION_M_S2 * t_s,
+                        )
                     } else {
                         (
                             0.5 * DRIFT_SPEED_M_S * ramp_s + DRIFT_SPEED_M_S * (t_s - ramp_s),
