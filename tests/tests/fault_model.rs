@@ -460,8 +460,11 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
         report["problems"]
     );
     for (_, kinds, _) in gross {
+        // One of the kinds the case accepts was counted (which one can depend on timing).
         assert!(
-            report["watchdog"]["faults"][kinds[0]].as_u64().unwrap_or(0) >= 1,
+            kinds
+                .iter()
+                .any(|kind| report["watchdog"]["faults"][*kind].as_u64().unwrap_or(0) >= 1),
             "{kinds:?}: {}",
             report["watchdog"]
         );
@@ -535,7 +538,6 @@ fn a_publisher_replacing_the_ik_that_tilts_the_strokes_apart_never_tilts_the_pla
 /// acceleration or range violation); the watchdog faults (stale, or the real IK's jump
 /// back when it resumes, or the command running out of the range) and parks.
 #[test]
-#[ignore = "open finding (issue Safety, round 2): plc-sim counted 26 acceleration violations (up to 43 m/s² on the origin stamps) in this case, from the replacing publisher's jittered stamps; see docs/safety.md and the unit test jittered_command_stamps_keep_the_acceleration_limit_on_the_setpoint_stamps"]
 fn a_command_cruising_into_the_stroke_margin_then_stale_brakes_within_the_limits() {
     buggy_upstream(
         "actuator-command",

@@ -56,6 +56,8 @@ const POSE_MISMATCH_M: f64 = 1e-3;
 /// How far a command's origin may lie ahead of the watchdog's clock, ns (one period of
 /// scheduling between the stamp and the check; the clocks are the same host clock).
 const FUTURE_ORIGIN_TOLERANCE_NS: u64 = 1_000_000;
+/// The least a setpoint's stamp advances over the last one, ns: stamps never repeat.
+const MIN_STAMP_STEP_NS: u64 = 1_000;
 /// Operator commands and button intents waiting for the next step (an e-stop waits apart
 /// and is never dropped).
 const OPERATOR_QUEUE: usize = 8;
@@ -560,37 +562,33 @@ impl Watchdog {
         } else {
             now_ns
         };
+        // Strictly increasing: a repeated stamp has no time for a judge to divide by
+        // (plc-sim then falls back to the nominal period, and a path paused between two
+        // equal stamps looked like a stop and a restart: ±37 m/s² in the cruise case).
         let stamp_ns = self
             .last_stamp_ns
-            .map_or(origin_ns, |last| origin_ns.max(last));
+            .map_or(origin_ns, |last| origin_ns.max(last + MIN_STAMP_STEP_NS));
         let stamp_gap_ns = self.last_stamp_ns.map(|last| stamp_ns - last);
         self.last_stamp_ns = Some(stamp_ns);
 
-        // The path follows real time: a step covers the gap since the last one (when the
-        // chain upstream is silent the shell steps only every few periods), integrated in
-        // sub-steps of at most one period so the path is the same however it is sampled.
-        // It never catches up more than MAX_CATCH_UP_PERIODS, so that after a stall it
-        // resumes from where it was instead of jumping to where it would be. A step with
-        // a command catches up at most two periods: after a stall of the chain its ticks
-        // come in a burst, 1 ms apart in origin time but not in wall time. And a step never
-        // covers more time than its stamp is after the last one: a PLC (or plc-sim) judges
-        // speed and acceleration on these stamps, so the path between two setpoints must
-        // fit in the time between their stamps (a late command stamped just after a step on
-        // the watchdog's own clock once put a whole period of path into a few µs of stamp).
-        let catch_up_periods = if command.is_some() {
+        // The path follows its stamps: every step covers exactly the time its stamp is
+        // after the last one — the accepted command's origin, or the watchdog's own clock
+        // when upstream is silent or refused — integrated in sub-steps of at most one
+        // period, so the setpoints carry the times their path was integrated over and a
+        // judge on the stamps (a PLC, plc-sim) sees the path's own speed, acceleration and
+        // jerk, however the stamps jitter (covering min(wall gap, stamp gap) put 65 m/s² on
+        // the stamps of a jittered stream, and 43 m/s² at plc-sim in the cruise case). The
+        // stamps cannot outrun the clock: an accepted command's origin is at most 1 ms ahead
+        // of it, and a stamp never goes back. A step never catches up more than
+        // MAX_CATCH_UP_PERIODS (after a stall it resumes from where it was instead of
+        // jumping to where it would be), a step with a refused command two periods.
+        let catch_up_periods = if command.is_some() && !accepted {
             2
         } else {
             MAX_CATCH_UP_PERIODS
         };
-        let wall_s = if gap_ns == 0 {
-            self.tick_period_s
-        } else {
-            gap_ns as f64 * 1e-9
-        };
         let stamp_s = stamp_gap_ns.map_or(self.tick_period_s, |gap| gap as f64 * 1e-9);
-        let covered_s = wall_s
-            .min(stamp_s)
-            .min(f64::from(catch_up_periods) * self.tick_period_s);
+        let covered_s = stamp_s.min(f64::from(catch_up_periods) * self.tick_period_s);
         if covered_s > 0.0 {
             let substeps =
                 ((covered_s / self.tick_period_s).ceil() as u32).clamp(1, catch_up_periods);

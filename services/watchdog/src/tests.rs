@@ -2445,7 +2445,6 @@ fn after_a_plc_power_cycle_a_start_waits_for_the_plc_parked_at_the_middle() {
 /// (second difference over two windows of five intervals), the approved stream keeps the
 /// acceleration limit.
 #[test]
-#[ignore = "open finding (issue Safety, round 2): with jittered or late origin stamps the path covers min(wall, stamp gap, 2 periods) per command step, so its steps do not match the stamps it carries: 64.7 m/s² on the stamps at 0.5 m/s, see docs/safety.md"]
 fn jittered_command_stamps_keep_the_acceleration_limit_on_the_setpoint_stamps() {
     let limit = WatchdogParams::default().max_stroke_acceleration_m_s2;
     for (speed_m_s, ramp_m_s2) in [(0.5, 5.0), (0.9, 10.0)] {
