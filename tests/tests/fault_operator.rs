@@ -40,7 +40,18 @@ fn command(kind: OperatorCommandKind) -> OperatorCommand {
     }
 }
 
-fn finish(rig: &TestRig, supervisor: std::process::Child, report_path: &std::path::Path) -> Value {
+fn start_drive(rig: &TestRig) -> (std::process::Child, std::path::PathBuf) {
+    let report_path = rig.path("report.json");
+    let supervisor = rig.spawn_supervisor(&[
+        "--quiet",
+        "--report",
+        report_path.to_str().unwrap_or_default(),
+    ]);
+    (supervisor, report_path)
+}
+
+/// Stop the drive, assert zero violations at plc-sim and print the case's count line.
+fn finish(supervisor: std::process::Child, report_path: &std::path::Path, case: &str) {
     signal(supervisor.id(), "INT");
     let output = supervisor.wait_with_output().expect("supervisor ends");
     let report = read_json(report_path);
@@ -51,8 +62,10 @@ fn finish(rig: &TestRig, supervisor: std::process::Child, report_path: &std::pat
         report["plc"],
         String::from_utf8_lossy(&output.stderr)
     );
-    let _ = rig;
-    report
+    eprintln!(
+        "MATRIX | {case} | plc-sim {} datagrams, {} violations",
+        report["plc"]["datagrams_received"], report["plc"]["violations"]
+    );
 }
 
 /// While driving: 200 start and park commands back to back on `operator_command` (more than
@@ -63,12 +76,7 @@ fn finish(rig: &TestRig, supervisor: std::process::Child, report_path: &std::pat
 #[test]
 fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_before_a_start() {
     let rig = TestRig::new("op-flood", "[watchdog]\nsoft_start_s = 1.0\n");
-    let report_path = rig.path("report.json");
-    let supervisor = rig.spawn_supervisor(&[
-        "--quiet",
-        "--report",
-        report_path.to_str().unwrap_or_default(),
-    ]);
+    let (supervisor, report_path) = start_drive(&rig);
     child_pid(supervisor.id(), "input", WAIT).expect("input started");
     let active = wait_state(&rig, "active", WAIT);
     assert_eq!(active["watchdog"]["state"], "active", "{active}");
@@ -158,11 +166,7 @@ fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_be
     eprintln!(
         "MATRIX | operator flood (200 commands, e-stop at 100 on its channel) | e-stop held 1 s | reset {offset_mm:.1} mm from the middle: {state}, strokes unmoved | start refused until park, then active"
     );
-    let report = finish(&rig, supervisor, &report_path);
-    eprintln!(
-        "MATRIX | operator flood | plc-sim {} datagrams, {} violations",
-        report["plc"]["datagrams_received"], report["plc"]["violations"]
-    );
+    finish(supervisor, &report_path, "operator flood");
 }
 
 /// While parked, with the input process stopped (so that the test's two driver inputs are
@@ -174,12 +178,7 @@ fn an_e_stop_button_and_a_start_in_the_same_millisecond_end_in_e_stop() {
         "op-same-ms",
         "[supervisor]\nauto_start = false\n\n[watchdog]\nsoft_start_s = 1.0\n",
     );
-    let report_path = rig.path("report.json");
-    let supervisor = rig.spawn_supervisor(&[
-        "--quiet",
-        "--report",
-        report_path.to_str().unwrap_or_default(),
-    ]);
+    let (supervisor, report_path) = start_drive(&rig);
     let input = child_pid(supervisor.id(), "input", WAIT).expect("input started");
     let parked = wait_state(&rig, "parked", WAIT);
     assert_eq!(parked["watchdog"]["state"], "parked", "{parked}");
@@ -224,11 +223,7 @@ fn an_e_stop_button_and_a_start_in_the_same_millisecond_end_in_e_stop() {
     eprintln!(
         "MATRIX | e-stop button and operator start {within_us:.0} us apart while parked | e-stop, held 1 s | reset → parked, start → active"
     );
-    let report = finish(&rig, supervisor, &report_path);
-    eprintln!(
-        "MATRIX | e-stop + start | plc-sim {} datagrams, {} violations",
-        report["plc"]["datagrams_received"], report["plc"]["violations"]
-    );
+    finish(supervisor, &report_path, "e-stop + start");
 }
 
 /// A slow PLC (actuator time constant 0.3 s): after a park the watchdog's path is at the
@@ -241,12 +236,7 @@ fn a_start_while_the_plc_is_still_parking_is_refused_with_its_reason() {
         "op-plc-parking",
         "[watchdog]\nsoft_start_s = 1.0\n\n[plc_sim]\nactuator_time_constant_s = 0.3\n",
     );
-    let report_path = rig.path("report.json");
-    let supervisor = rig.spawn_supervisor(&[
-        "--quiet",
-        "--report",
-        report_path.to_str().unwrap_or_default(),
-    ]);
+    let (supervisor, report_path) = start_drive(&rig);
     child_pid(supervisor.id(), "input", WAIT).expect("input started");
     let active = wait_state(&rig, "active", WAIT);
     assert_eq!(active["watchdog"]["state"], "active", "{active}");
@@ -298,9 +288,5 @@ fn a_start_while_the_plc_is_still_parking_is_refused_with_its_reason() {
     eprintln!(
         "MATRIX | start while the PLC is still parking (PLC {plc_state}, {off_mm:.2} mm away) | watchdog {state}, refusal {refusal} | later start → active"
     );
-    let report = finish(&rig, supervisor, &report_path);
-    eprintln!(
-        "MATRIX | start while parking | plc-sim {} datagrams, {} violations",
-        report["plc"]["datagrams_received"], report["plc"]["violations"]
-    );
+    finish(supervisor, &report_path, "start while parking");
 }

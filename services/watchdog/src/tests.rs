@@ -272,9 +272,16 @@ fn soft_start_ramps_smoothly_to_the_live_command_then_tracks_it() {
 }
 
 fn run_to_active(wd: &mut Watchdog) -> u64 {
+    run_to_active_with(wd, |_, _| {})
+}
+
+/// Start and step on the sine commands until active, calling `each` before every step
+/// (e.g. a supervisor's heartbeat); returns the next tick.
+fn run_to_active_with(wd: &mut Watchdog, mut each: impl FnMut(&mut Watchdog, u64)) -> u64 {
     wd.step(0, Some(OperatorCommandKind::Start), None, None);
     let mut tick = 1;
     while wd.state() != WatchdogState::Active {
+        each(wd, tick);
         wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
         tick += 1;
         assert!(tick < 10_000);
@@ -1857,17 +1864,11 @@ const SUPERVISOR_TIMEOUT_NS: u64 = 500_000_000;
 fn supervised_to_active(wd: &mut Watchdog) -> u64 {
     wd.supervise(0);
     wd.note_supervisor_beat(0);
-    wd.step(0, Some(OperatorCommandKind::Start), None, None);
-    let mut tick: u64 = 1;
-    while wd.state() != WatchdogState::Active {
+    run_to_active_with(wd, |wd, tick| {
         if tick.is_multiple_of(20) {
             wd.note_supervisor_beat(tick * PERIOD_NS);
         }
-        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
-        tick += 1;
-        assert!(tick < 10_000);
-    }
-    tick
+    })
 }
 
 #[test]

@@ -82,6 +82,43 @@ fn send_signal(pid: i32, signal: i32) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Distance and speed `k + 1` ms into a start from rest at CRUISE_ACCELERATION_M_S2 up to
+/// `speed_m_s`, then steady.
+fn ramp(k: u32, speed_m_s: f64) -> (f64, f64) {
+    let t_s = f64::from(k + 1) * 1e-3;
+    let a = CRUISE_ACCELERATION_M_S2;
+    let ramp_s = speed_m_s / a;
+    if t_s < ramp_s {
+        (0.5 * a * t_s * t_s, a * t_s)
+    } else {
+        (
+            0.5 * speed_m_s * ramp_s + speed_m_s * (t_s - ramp_s),
+            speed_m_s,
+        )
+    }
+}
+
+/// Make a command consistent: the pose its strokes make (forward kinematics) and the
+/// rates from the pose 1 ms ahead along its stroke velocities.
+fn report_own_pose(fk: &mut efds_ik::Ik, c: &mut ActuatorCommand) {
+    let n = c.actuator_count as usize;
+    let mut ahead_m = c.stroke_m;
+    for (stroke_m, velocity_m_s) in ahead_m[..n].iter_mut().zip(&c.stroke_velocity_m_s[..n]) {
+        *stroke_m += velocity_m_s * 1e-3;
+    }
+    let now = fk.forward(&c.stroke_m[..n]);
+    let ahead = fk.forward(&ahead_m[..n]);
+    if let (Ok(now), Ok(ahead)) = (now, ahead) {
+        c.pose = now.pose;
+        c.rate = shared_types::PoseRate6 {
+            roll_rad_s: (ahead.pose.roll_rad - now.pose.roll_rad) * 1e3,
+            pitch_rad_s: (ahead.pose.pitch_rad - now.pose.pitch_rad) * 1e3,
+            heave_m_s: (ahead.pose.heave_m - now.pose.heave_m) * 1e3,
+            ..shared_types::PoseRate6::default()
+        };
+    }
+}
+
 fn main() -> ExitCode {
     match run() {
         Ok(()) => ExitCode::SUCCESS,
@@ -141,57 +178,14 @@ fn run() -> anyhow::Result<()> {
                 Fault::DriftTilt => {
                     // From rest: 10 m/s² up to the drift speed (4 ms), then steady, so
                     // that nothing but the tilt itself is ever beyond a limit.
-                    let t_s = f64::from(k + 1) * 1e-3;
-                    let ramp_s = DRIFT_SPEED_M_S / CRUISE_ACCELERATION_M_S2;
-                    let (apart_m, speed_m_s) = if t_s < ramp_s {
-                        (
-                            0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s,
-                            CRUISE_ACCELERATION_M_S2 * t_s,
-                        )
-                    } else {
-                        (
-                            0.5 * DRIFT_SPEED_M_S * ramp_s + DRIFT_SPEED_M_S * (t_s - ramp_s),
-                            DRIFT_SPEED_M_S,
-                        )
-                    };
+                    let (apart_m, speed_m_s) = ramp(k, DRIFT_SPEED_M_S);
                     c.stroke_m[1] += apart_m;
                     c.stroke_m[2] -= apart_m;
-                    c.stroke_velocity_m_s[0] = 0.0;
-                    c.stroke_velocity_m_s[1] = speed_m_s;
-                    c.stroke_velocity_m_s[2] = -speed_m_s;
-                    let n = c.actuator_count as usize;
-                    // The pose its strokes make, and the rates from 1 ms ahead.
-                    let ahead_m = [
-                        c.stroke_m[0],
-                        c.stroke_m[1] + speed_m_s * 1e-3,
-                        c.stroke_m[2] - speed_m_s * 1e-3,
-                    ];
-                    let now = fk.borrow_mut().forward(&c.stroke_m[..n]);
-                    let ahead = fk.borrow_mut().forward(&ahead_m[..n]);
-                    if let (Ok(now), Ok(ahead)) = (now, ahead) {
-                        c.pose = now.pose;
-                        c.rate = shared_types::PoseRate6 {
-                            roll_rad_s: (ahead.pose.roll_rad - now.pose.roll_rad) * 1e3,
-                            pitch_rad_s: (ahead.pose.pitch_rad - now.pose.pitch_rad) * 1e3,
-                            heave_m_s: (ahead.pose.heave_m - now.pose.heave_m) * 1e3,
-                            ..shared_types::PoseRate6::default()
-                        };
-                    }
+                    c.stroke_velocity_m_s[..3].copy_from_slice(&[0.0, speed_m_s, -speed_m_s]);
+                    report_own_pose(&mut fk.borrow_mut(), c);
                 }
                 Fault::Cruise => {
-                    let t_s = f64::from(k + 1) * 1e-3;
-                    let ramp_s = CRUISE_SPEED_M_S / CRUISE_ACCELERATION_M_S2;
-                    let (moved_m, speed_m_s) = if t_s < ramp_s {
-                        (
-                            0.5 * CRUISE_ACCELERATION_M_S2 * t_s * t_s,
-                            CRUISE_ACCELERATION_M_S2 * t_s,
-                        )
-                    } else {
-                        (
-                            0.5 * CRUISE_SPEED_M_S * ramp_s + CRUISE_SPEED_M_S * (t_s - ramp_s),
-                            CRUISE_SPEED_M_S,
-                        )
-                    };
+                    let (moved_m, speed_m_s) = ramp(k, CRUISE_SPEED_M_S);
                     let n = c.actuator_count as usize;
                     for (stroke_m, velocity_m_s) in c.stroke_m[..n]
                         .iter_mut()
@@ -200,21 +194,7 @@ fn run() -> anyhow::Result<()> {
                         *stroke_m = (*stroke_m + moved_m).min(CRUISE_TO_M);
                         *velocity_m_s = speed_m_s;
                     }
-                    let mut ahead_m = c.stroke_m;
-                    for stroke_m in &mut ahead_m[..n] {
-                        *stroke_m += speed_m_s * 1e-3;
-                    }
-                    let now = fk.borrow_mut().forward(&c.stroke_m[..n]);
-                    let ahead = fk.borrow_mut().forward(&ahead_m[..n]);
-                    if let (Ok(now), Ok(ahead)) = (now, ahead) {
-                        c.pose = now.pose;
-                        c.rate = shared_types::PoseRate6 {
-                            roll_rad_s: (ahead.pose.roll_rad - now.pose.roll_rad) * 1e3,
-                            pitch_rad_s: (ahead.pose.pitch_rad - now.pose.pitch_rad) * 1e3,
-                            heave_m_s: (ahead.pose.heave_m - now.pose.heave_m) * 1e3,
-                            ..shared_types::PoseRate6::default()
-                        };
-                    }
+                    report_own_pose(&mut fk.borrow_mut(), c);
                 }
                 Fault::FutureStep => {
                     let middle = 0.5 * stroke_max_m;
