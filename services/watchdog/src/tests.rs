@@ -1871,6 +1871,19 @@ fn supervised_to_active(wd: &mut Watchdog) -> u64 {
     })
 }
 
+/// Drive `steps` more ticks of the sine with the supervisor beating every 20 ms (the path
+/// moves away from the middle); returns the last tick.
+fn drive_supervised(wd: &mut Watchdog, mut tick: u64, steps: u64) -> u64 {
+    for _ in 0..steps {
+        tick += 1;
+        if tick.is_multiple_of(20) {
+            wd.note_supervisor_beat(tick * PERIOD_NS);
+        }
+        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
+    }
+    tick
+}
+
 #[test]
 fn a_silent_supervisor_parks_the_platform_and_blocks_a_start_until_it_beats_again() {
     let mut wd = watchdog();
@@ -1958,13 +1971,7 @@ fn a_dead_supervisor_parks_at_once_and_the_watchdog_leaves_only_at_the_middle() 
     let mut wd = watchdog();
     let mut tick = supervised_to_active(&mut wd);
     // Let the sine move the path away from the middle.
-    for _ in 0..300 {
-        tick += 1;
-        if tick.is_multiple_of(20) {
-            wd.note_supervisor_beat(tick * PERIOD_NS);
-        }
-        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
-    }
+    tick = drive_supervised(&mut wd, tick, 300);
     assert!(!wd.may_leave(), "the supervisor is alive");
     wd.note_supervisor_gone();
     tick += 1;
@@ -1999,13 +2006,7 @@ fn a_dead_supervisor_parks_at_once_and_the_watchdog_leaves_only_at_the_middle() 
 fn a_dead_supervisor_during_a_fault_park_waits_for_the_middle() {
     let mut wd = watchdog();
     let mut tick = supervised_to_active(&mut wd);
-    for _ in 0..300 {
-        tick += 1;
-        if tick.is_multiple_of(20) {
-            wd.note_supervisor_beat(tick * PERIOD_NS);
-        }
-        wd.step(tick * PERIOD_NS, None, Some(&sine_command(tick)), None);
-    }
+    tick = drive_supervised(&mut wd, tick, 300);
     // A NaN faults (latched), then the supervisor dies while the fault parks.
     let mut bad = sine_command(tick + 1);
     bad.stroke_m[0] = f64::NAN;
