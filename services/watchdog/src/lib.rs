@@ -38,9 +38,11 @@ const ARRIVED_POSITION_M: f64 = 1e-4;
 const ARRIVED_SPEED_M_S: f64 = 1e-3;
 /// Tolerance for the 0.01 mm quantisation and rounding in the spike check, m.
 const SPIKE_TOLERANCE_M: f64 = 1e-4;
-/// The most periods of path one step may cover (see [`Watchdog::step`]): longer than the
-/// shell's fallback wake-ups (a few periods), short enough that a stall is not jumped over.
-const MAX_CATCH_UP_PERIODS: u32 = 10;
+/// The most periods of path one step may cover (see [`Watchdog::step`]): 250 ms, longer
+/// than the PLC's communication timeout (100 ms, docs/plc-protocol.md) and plc-udp's park
+/// after silence (50 ms), so that after any stall the PLC still follows, the path is where
+/// its own tracking took it over the stall (its stamps say that much time passed).
+const MAX_CATCH_UP_PERIODS: u32 = 250;
 /// Position gain of the path follower, 1/s: a 20 ms time constant on top of the velocity
 /// feed-forward, slow enough that near the target neither the acceleration nor the jerk
 /// limit saturates (no limit cycle), fast enough to remove a few mm of error in 0.1 s.
@@ -576,17 +578,20 @@ impl Watchdog {
         // when upstream is silent or refused — integrated in sub-steps of at most one
         // period, so the setpoints carry the times their path was integrated over and a
         // judge on the stamps (a PLC, plc-sim) sees the path's own speed, acceleration and
-        // jerk, however the stamps jitter (covering min(wall gap, stamp gap) put 65 m/s² on
-        // the stamps of a jittered stream, and 43 m/s² at plc-sim in the cruise case). The
-        // stamps cannot outrun the clock: an accepted command's origin is at most 1 ms ahead
-        // of it, and a stamp never goes back. A step never catches up more than
-        // MAX_CATCH_UP_PERIODS (after a stall it resumes from where it was instead of
-        // jumping to where it would be), a step with a refused command two periods.
-        let catch_up_periods = if command.is_some() && !accepted {
-            2
-        } else {
-            MAX_CATCH_UP_PERIODS
-        };
+        // jerk, however the stamps jitter and whatever stalled (covering min(wall gap,
+        // stamp gap) put 65 m/s² on the stamps of a jittered stream, and 43 m/s² at
+        // plc-sim in the cruise case; covering at most ten periods put 25 m/s² on the
+        // stamps after a 20 ms stall of the watchdog at 0.5 m/s, and one violation at
+        // plc-sim when the machine stalled while the cruise case braked). After a stall
+        // the path is where its own speed-, acceleration- and jerk-limited tracking took
+        // it over the stall, as if it had run through it unheard: the PLC, which heard
+        // nothing for that long, gets one setpoint that far ahead, within the speed limit
+        // over the time since the last one. The stamps cannot outrun the clock: an
+        // accepted command's origin is at most 1 ms ahead of it, and a stamp never goes
+        // back. A step covers at most MAX_CATCH_UP_PERIODS: a longer stall is longer than
+        // the PLC's communication timeout, after which the PLC has parked by itself and
+        // follows nothing before it is sent park.
+        let catch_up_periods = MAX_CATCH_UP_PERIODS;
         let stamp_s = stamp_gap_ns.map_or(self.tick_period_s, |gap| gap as f64 * 1e-9);
         let covered_s = stamp_s.min(f64::from(catch_up_periods) * self.tick_period_s);
         if covered_s > 0.0 {

@@ -495,9 +495,18 @@ fn a_stall_of_the_watchdog_itself_is_not_blamed_on_upstream() {
     let out = wd.step(resume_ns, None, Some(&sine_command(tick)), None);
     assert_eq!(wd.state(), WatchdogState::Active);
     assert_eq!(wd.limit_hits(LimitKind::Stale), 1);
-    // The path resumed from where it was: at most two periods of motion at the speed limit.
-    let jump = (out.setpoint.stroke_m[0] - before.setpoint.stroke_m[0]).abs();
-    assert!(jump <= 2.0 * 1e-3 * 1.0 + 1e-12, "{jump}");
+    // The path moved on over the stall as its own tracking did, within the speed limit
+    // over the time its stamps say passed.
+    let stamp_gap_s =
+        (out.setpoint.header.t_origin_ns - before.setpoint.header.t_origin_ns) as f64 * 1e-9;
+    let speed_limit_m_s = WatchdogParams::default().max_stroke_speed_m_s;
+    for i in 0..3 {
+        let moved_m = (out.setpoint.stroke_m[i] - before.setpoint.stroke_m[i]).abs();
+        assert!(
+            moved_m <= speed_limit_m_s * stamp_gap_s + 1e-12,
+            "{moved_m}"
+        );
+    }
     // Fresh commands resume within the freshness window: still active.
     for k in 1..=100 {
         let t = tick + 83 + k;
@@ -2462,16 +2471,7 @@ fn jittered_command_stamps_keep_the_acceleration_limit_on_the_setpoint_stamps() 
         for _ in 0..600 {
             tick += 1;
             let k = tick - start_tick;
-            let t_s = k as f64 * 1e-3;
-            let ramp_s = speed_m_s / ramp_m_s2;
-            let (moved_m, v) = if t_s < ramp_s {
-                (0.5 * ramp_m_s2 * t_s * t_s, ramp_m_s2 * t_s)
-            } else {
-                (
-                    0.5 * speed_m_s * ramp_s + speed_m_s * (t_s - ramp_s),
-                    speed_m_s,
-                )
-            };
+            let (moved_m, v) = ramp_to_cruise(k as f64 * 1e-3, speed_m_s, ramp_m_s2);
             let out = if 0.175 + moved_m < 0.33 {
                 let mut c = command(tick, [0.175 + moved_m; 3], [v; 3]);
                 // Every 37th a 3 ms late publish.
@@ -2488,28 +2488,122 @@ fn jittered_command_stamps_keep_the_acceleration_limit_on_the_setpoint_stamps() 
             };
             stamps.push((out.setpoint.header.t_origin_ns, out.setpoint.stroke_m[0]));
         }
-        let half = 5;
-        let mut worst = (0.0_f64, 0);
-        for i in 2 * half..stamps.len() {
-            let (t2, x2) = stamps[i];
-            let (t1, x1) = stamps[i - half];
-            let (t0, x0) = stamps[i - 2 * half];
-            if t2 <= t1 || t1 <= t0 {
-                continue;
-            }
-            let late_s = (t2 - t1) as f64 * 1e-9;
-            let early_s = (t1 - t0) as f64 * 1e-9;
-            let centre_s = 0.5 * (late_s + early_s);
-            let a = ((x2 - x1) / late_s - (x1 - x0) / early_s) / centre_s;
-            if a.abs() > worst.0 {
-                worst = (a.abs(), i);
-            }
-        }
+        let worst = worst_stamp_acceleration(&stamps);
         assert!(
             worst.0 <= limit * 1.01 + 2.0,
             "{speed_m_s} m/s: acceleration on the stamps {:.1} m/s² at setpoint {}, limit {limit}",
             worst.0,
             worst.1
+        );
+    }
+}
+
+/// Distance moved and speed at `t_s` of a ramp from rest at `ramp_m_s2` up to a cruise at
+/// `speed_m_s`.
+fn ramp_to_cruise(t_s: f64, speed_m_s: f64, ramp_m_s2: f64) -> (f64, f64) {
+    let ramp_s = speed_m_s / ramp_m_s2;
+    if t_s < ramp_s {
+        (0.5 * ramp_m_s2 * t_s * t_s, ramp_m_s2 * t_s)
+    } else {
+        (
+            0.5 * speed_m_s * ramp_s + speed_m_s * (t_s - ramp_s),
+            speed_m_s,
+        )
+    }
+}
+
+/// The acceleration a judge on the stamps sees (plc-sim's and plc-udp's second difference
+/// over two windows of five intervals): the worst magnitude and where, over `stamps` of
+/// (stamp ns, stroke m).
+fn worst_stamp_acceleration(stamps: &[(u64, f64)]) -> (f64, usize) {
+    let half = 5;
+    let mut worst = (0.0_f64, 0);
+    for i in 2 * half..stamps.len() {
+        let (t2, x2) = stamps[i];
+        let (t1, x1) = stamps[i - half];
+        let (t0, x0) = stamps[i - 2 * half];
+        assert!(t2 > t1 && t1 > t0, "stamps must strictly increase at {i}");
+        let late_s = (t2 - t1) as f64 * 1e-9;
+        let early_s = (t1 - t0) as f64 * 1e-9;
+        let centre_s = 0.5 * (late_s + early_s);
+        let a = ((x2 - x1) / late_s - (x1 - x0) / early_s) / centre_s;
+        if a.abs() > worst.0 {
+            worst = (a.abs(), i);
+        }
+    }
+    worst
+}
+
+/// A stall of the watchdog itself (the VM froze: no step for `stall_ms`) in the middle
+/// of a fast drive, while it cruises on commands (the commands of the stall are lost, the
+/// next one's origin is the stall later) or while it brakes on its own clock after the
+/// commands stopped (the CI failure of 21 Dec 2026: one acceleration violation at plc-sim
+/// in the cruise case). The path must cover the whole time its stamps say passed,
+/// or a judge on the stamps sees the path stretched in time: a slower early window, then
+/// the true speed, i.e. an acceleration the path never had. (With a step covering at most
+/// ten periods: 24.7 m/s² after the 20 ms stall in the cruise.)
+#[test]
+fn a_stall_of_the_watchdog_puts_no_acceleration_on_the_stamps_that_the_path_does_not_have() {
+    let limit = WatchdogParams::default().max_stroke_acceleration_m_s2;
+    // (stall in ms, tick of the drive at which it starts): during the cruise at 0.5 m/s,
+    // and while the path brakes on its own clock after the commands stopped at 0.33 m
+    // (tick 361; at 0.49, 0.46 and 0.48 m/s).
+    for (stall_ms, stall_at) in [
+        (12, 200),
+        (20, 200),
+        (100, 200),
+        (12, 362),
+        (20, 366),
+        (100, 364),
+    ] {
+        let mut wd = watchdog();
+        let mut tick = still_to_active(&mut wd);
+        let start_tick = tick;
+        let mut stamps: Vec<(u64, f64)> = Vec::new();
+        let (speed_m_s, ramp_m_s2) = (0.5, 5.0);
+        for _ in 0..700 {
+            tick += 1;
+            let k = tick - start_tick;
+            if (stall_at..stall_at + stall_ms).contains(&k) {
+                continue;
+            }
+            let (moved_m, v) = ramp_to_cruise(k as f64 * 1e-3, speed_m_s, ramp_m_s2);
+            let now = tick * PERIOD_NS + 200_000;
+            let out = if 0.175 + moved_m < 0.33 {
+                wd.step(
+                    now,
+                    None,
+                    Some(&command(tick, [0.175 + moved_m; 3], [v; 3])),
+                    None,
+                )
+            } else {
+                wd.step(now, None, None, None)
+            };
+            stamps.push((out.setpoint.header.t_origin_ns, out.setpoint.stroke_m[0]));
+        }
+        let (worst, at) = worst_stamp_acceleration(&stamps);
+        assert!(
+            worst <= limit * 1.01 + 2.0,
+            "stall {stall_ms} ms at {stall_at}: acceleration on the stamps {worst:.1} m/s² at setpoint {at}, limit {limit}"
+        );
+        // The setpoint after the stall is where the path got to, within the speed limit
+        // over the time its stamp says passed (and it did move on: not a stop and go).
+        let speed_limit_m_s = WatchdogParams::default().max_stroke_speed_m_s;
+        let mut jumped_m = 0.0_f64;
+        for pair in stamps.windows(2) {
+            let ((t0, x0), (t1, x1)) = (pair[0], pair[1]);
+            let dt_s = (t1 - t0) as f64 * 1e-9;
+            assert!(
+                (x1 - x0).abs() <= speed_limit_m_s * dt_s + 1e-12,
+                "stall {stall_ms} ms"
+            );
+            if t1 - t0 > 5 * PERIOD_NS {
+                jumped_m = (x1 - x0).abs();
+            }
+        }
+        assert!(
+            jumped_m > 1e-3,
+            "stall {stall_ms} ms at {stall_at}: {jumped_m} m"
         );
     }
 }
