@@ -27,9 +27,7 @@ pub mod track;
 pub mod wheel;
 
 #[cfg(test)]
-mod closed_loop_tests;
-#[cfg(test)]
-mod vehicle_loop_tests;
+mod tests;
 
 use efds_config::input::InputSourceKind;
 use efds_config::InputParams;
