@@ -160,6 +160,21 @@ impl Drop for TestRig {
     }
 }
 
+/// How many times [`TestRig::start_until_active`] starts again after a machine stall.
+pub const STALL_RETRIES: u32 = 3;
+
+/// Whether `status` (`efds-operator status`) shows what a machine stall longer than the
+/// PLC's communication timeout leaves: the watchdog latched in `plc-fault` while the PLC
+/// parks or is parked by itself.
+pub fn stalled_out(status: &serde_json::Value) -> bool {
+    status["watchdog"]["state"] == "fault"
+        && status["watchdog"]["reason"] == "plc-fault"
+        && matches!(
+            status["plc_link"]["plc_state"].as_str(),
+            Some("parking" | "parked")
+        )
+}
+
 /// Read a JSON file.
 pub fn read_json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path)
@@ -252,6 +267,107 @@ impl TestRig {
             String::from_utf8_lossy(&output.stderr)
         );
         serde_json::from_str(stdout.trim()).unwrap_or(serde_json::Value::Null)
+    }
+
+    /// `efds-operator status`: the watchdog's and the PLC link's state.
+    pub fn status(&self) -> serde_json::Value {
+        let output = self.operator(&["status", "--timeout", "1"]);
+        serde_json::from_slice(&output.stdout).unwrap_or(serde_json::Value::Null)
+    }
+
+    /// `start`, waiting for `active`. On this VM a stall of the whole machine longer than
+    /// the PLC's 100 ms communication timeout now and then happens during a soft start:
+    /// the PLC parks by itself and the watchdog latches `plc-fault` (see
+    /// [`stalled_out`]). That is a safe outcome (docs/safety.md), not the one a test
+    /// is about: then the fault's park is waited for, the watchdog reset and the start
+    /// repeated, at most [`STALL_RETRIES`] times, each said on stderr. Any other failure
+    /// to reach active panics at once.
+    pub fn start_until_active(&self, timeout_s: f64) -> serde_json::Value {
+        let timeout = timeout_s.to_string();
+        for attempt in 0..=STALL_RETRIES {
+            let output = self.operator(&["start", "--wait", "active", "--timeout", &timeout]);
+            let stdout = String::from_utf8_lossy(&output.stdout);
+            if output.status.success() {
+                return serde_json::from_str(stdout.trim()).unwrap_or(serde_json::Value::Null);
+            }
+            let status = self.status();
+            assert!(
+                attempt < STALL_RETRIES && stalled_out(&status),
+                "efds-operator start --wait active (attempt {}): {stdout}\n{}\nstatus: {status}",
+                attempt + 1,
+                String::from_utf8_lossy(&output.stderr)
+            );
+            self.recover_from_stall(&status);
+        }
+        unreachable!("the last attempt returns or panics")
+    }
+
+    /// Wait for the supervisor's own start (`auto_start`) to reach `active`, answering a
+    /// machine stall on the way as [`Self::start_until_active`] does; returns the last
+    /// status (the caller asserts the state).
+    pub fn until_active(&self, timeout_s: f64) -> serde_json::Value {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs_f64(timeout_s);
+        loop {
+            let status = self.status();
+            if status["watchdog"]["state"] == "active" {
+                return status;
+            }
+            if stalled_out(&status) {
+                self.recover_from_stall(&status);
+                return self.start_until_active(timeout_s);
+            }
+            if std::time::Instant::now() >= deadline {
+                return status;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+    }
+
+    /// After [`stalled_out`]: say so, wait for the fault's park, reset to parked.
+    pub fn recover_from_stall(&self, status: &serde_json::Value) {
+        eprintln!(
+            "a machine stall made the PLC time out (watchdog plc-fault, PLC {}): safe; waiting for the park, resetting and starting again",
+            status["plc_link"]["plc_state"]
+        );
+        self.wait_fault_park(20.0);
+        self.operator_until("reset", "parked", 10.0);
+    }
+
+    /// Wait until the watchdog's fault path has brought the platform to the middle: the PLC
+    /// reports parked and the watchdog's own park path time has stopped counting (it counts
+    /// until its path is at the middle) while commands kept arriving. A reset before that is
+    /// answered by `stopped` where the path is (a reset never moves anything, docs/safety.md),
+    /// and `reset --wait parked` then waits in vain: how long the fault's park takes (0.05 m/s
+    /// from wherever the fault came) is not the case's point.
+    pub fn wait_fault_park(&self, timeout_s: f64) {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs_f64(timeout_s);
+        let mut previous: Option<(u64, f64)> = None;
+        loop {
+            let output = self.operator(&["status"]);
+            let status: serde_json::Value =
+                serde_json::from_slice(&output.stdout).unwrap_or(serde_json::Value::Null);
+            let watchdog = &status["watchdog"];
+            // Only a fault parks by itself; any other state is the caller's to judge.
+            if watchdog["state"].as_str() != Some("fault") {
+                return;
+            }
+            let plc_parked = status["plc_link"]["plc_state"].as_str() == Some("parked");
+            let now = (
+                watchdog["commands_received"].as_u64().unwrap_or(0),
+                watchdog["park_path_time_s"].as_f64().unwrap_or(f64::NAN),
+            );
+            if let Some((commands, path_s)) = previous {
+                if plc_parked && now.0 > commands && now.1 == path_s {
+                    return;
+                }
+            }
+            previous = Some(now);
+            assert!(
+                std::time::Instant::now() < deadline,
+                "the fault's park did not reach the middle within {timeout_s} s: {status}"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
     }
 
     /// Start `efds-operator watch` (fault and park timing); give it time to subscribe.

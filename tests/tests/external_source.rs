@@ -155,7 +155,7 @@ fn an_external_python_vehicle_drives_the_platform_and_its_death_parks_it() {
         (first.specific_force_head_m_s2[2] - 9.81).abs() < 0.05,
         "{first:?}"
     );
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
 
     // Follow the manoeuvre until it has been braking for 1.5 s (Python time ~12.8 s): the
     // tilt coordination is low-passed and rate-limited, and the pitch the acceleration left

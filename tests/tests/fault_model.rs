@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use efds_system_tests::{
     child_pid, drive_slot, finish_watch, monotonic_ns, park_time_bound_s, read_json, signal,
-    TestRig, PARK_MARGIN_S,
+    stalled_out, TestRig, PARK_MARGIN_S, STALL_RETRIES,
 };
 use serde_json::Value;
 
@@ -145,7 +145,7 @@ fn sigkill_parks(process: &str) {
     let supervisor =
         rig.spawn_supervisor(&["--duration", "60", "--quiet", "--report", &report_path]);
     let pid = child_pid(supervisor.id(), process, Duration::from_secs(20)).expect("started");
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     let watch = rig.spawn_watch(15.0);
     std::thread::sleep(Duration::from_millis(300));
     let t_inject_ns = monotonic_ns();
@@ -210,47 +210,11 @@ fn sigkill_of_the_ik_parks_without_a_violation() {
     sigkill_parks("ik");
 }
 
-/// Wait until the watchdog's fault path has brought the platform to the middle: the PLC
-/// reports parked and the watchdog's own park path time has stopped counting (it counts
-/// until its path is at the middle) while commands kept arriving. A reset before that is
-/// answered by `stopped` where the path is (a reset never moves anything, docs/safety.md),
-/// and `reset --wait parked` then waits in vain: how long the fault's park takes (0.05 m/s
-/// from wherever the fault came) is not the case's point.
-fn wait_fault_park(rig: &TestRig, timeout_s: f64) {
-    let deadline = std::time::Instant::now() + Duration::from_secs_f64(timeout_s);
-    let mut previous: Option<(u64, f64)> = None;
-    loop {
-        let output = rig.operator(&["status"]);
-        let status: Value = serde_json::from_slice(&output.stdout).unwrap_or(Value::Null);
-        let watchdog = &status["watchdog"];
-        // Only a fault parks by itself; any other state is the caller's to judge.
-        if watchdog["state"].as_str() != Some("fault") {
-            return;
-        }
-        let plc_parked = status["plc_link"]["plc_state"].as_str() == Some("parked");
-        let now = (
-            watchdog["commands_received"].as_u64().unwrap_or(0),
-            watchdog["park_path_time_s"].as_f64().unwrap_or(f64::NAN),
-        );
-        if let Some((commands, path_s)) = previous {
-            if plc_parked && now.0 > commands && now.1 == path_s {
-                return;
-            }
-        }
-        previous = Some(now);
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the fault's park did not reach the middle within {timeout_s} s: {status}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
 /// Answer a latched fault: reset (to parked at the middle), start (soft start to active).
 fn reset_and_start(rig: &TestRig) {
-    wait_fault_park(rig, 20.0);
+    rig.wait_fault_park(20.0);
     rig.operator_until("reset", "parked", 10.0);
-    rig.operator_until("start", "active", 15.0);
+    rig.start_until_active(15.0);
 }
 
 #[test]
@@ -265,7 +229,7 @@ fn sigstop_longer_than_the_stale_limit_faults_parks_and_recovers_on_operator_com
     let stopped_for = Duration::from_millis(300);
     for process in ["vehicle", "mca", "ik"] {
         let pid = child_pid(supervisor.id(), process, Duration::from_secs(20)).expect("started");
-        rig.operator_until("start", "active", 20.0);
+        rig.start_until_active(20.0);
         let watch = rig.spawn_watch(15.0);
         std::thread::sleep(Duration::from_millis(300));
         let t_inject_ns = monotonic_ns();
@@ -323,7 +287,7 @@ fn periodic_starvation_of_the_watchdog_with_a_dead_upstream_still_faults() {
     let vehicle = child_pid(supervisor.id(), "vehicle", Duration::from_secs(20)).expect("started");
     let watchdog =
         child_pid(supervisor.id(), "watchdog", Duration::from_secs(20)).expect("started");
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     let watch = rig.spawn_watch(15.0);
     std::thread::sleep(Duration::from_millis(300));
     let t_inject_ns = monotonic_ns();
@@ -352,7 +316,7 @@ fn periodic_starvation_of_the_watchdog_with_a_dead_upstream_still_faults() {
     );
     let reason = watch["fault"]["reason"].as_str().unwrap_or("-");
     assert!(reason == "stale-input" || reason == "plc-fault", "{watch}");
-    wait_fault_park(&rig, 20.0);
+    rig.wait_fault_park(20.0);
     rig.operator_until("reset", "parked", 10.0);
     signal(supervisor.id(), "TERM");
     let _ = supervisor.wait();
@@ -374,12 +338,28 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
         replace.map(|p| child_pid(supervisor.id(), p, Duration::from_secs(20)).expect("started"));
     for (fault, kinds, count) in gross {
         let count = *count;
-        rig.operator_until("start", "active", 20.0);
-        let watch = rig.spawn_watch(15.0);
-        std::thread::sleep(Duration::from_millis(200));
-        let sent = rig.fault_publisher(service, fault, count, replaced);
-        let t_inject_ns = sent["t_first_ns"].as_u64().unwrap_or(0);
-        let watch = finish_watch(watch);
+        // A machine stall that makes the PLC time out during the round (the watchdog
+        // latches plc-fault before or instead of the injected fault's kind: safe, but not
+        // this round's point) spoils it: then the round runs again.
+        let mut attempt = 0;
+        let (watch, t_inject_ns) = loop {
+            rig.start_until_active(20.0);
+            let watch = rig.spawn_watch(15.0);
+            std::thread::sleep(Duration::from_millis(200));
+            let sent = rig.fault_publisher(service, fault, count, replaced);
+            let t_inject_ns = sent["t_first_ns"].as_u64().unwrap_or(0);
+            let watch = finish_watch(watch);
+            attempt += 1;
+            let status = rig.status();
+            if watch["fault"]["reason"] == "plc-fault"
+                && stalled_out(&status)
+                && attempt <= STALL_RETRIES
+            {
+                rig.recover_from_stall(&status);
+                continue;
+            }
+            break (watch, t_inject_ns);
+        };
         // Gross breaches fault at the first bad command; mild ones that persist after
         // `persistent_breach_commands` commands (1 ms each).
         let persistent_s = f64::from(config.watchdog.persistent_breach_commands) * 1e-3;
@@ -417,7 +397,7 @@ fn buggy_upstream(service: &str, replace: Option<&str>, gross: &[(&str, &[&str],
         reset_and_start(&rig);
     }
     if replace.is_none() {
-        rig.operator_until("start", "active", 20.0);
+        rig.start_until_active(20.0);
         // Mild: refused and counted. Stale samples one tick ahead of the real stream
         // also starve it (the real sample of that tick is then a repeat), so whether the
         // breach persists for `persistent_breach_commands` in a row, and faults, depends
@@ -613,7 +593,7 @@ fn a_buggy_vehicle_motion_publisher_never_reaches_the_plc() {
     let report_path = report_arg(&rig);
     let mut supervisor =
         rig.spawn_supervisor(&["--duration", "180", "--quiet", "--report", &report_path]);
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     let motion_kinds = [
         "tilt",
         "tilt-rate",

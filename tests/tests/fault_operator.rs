@@ -78,7 +78,7 @@ fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_be
     let rig = TestRig::new("op-flood", "[watchdog]\nsoft_start_s = 1.0\n");
     let (supervisor, report_path) = start_drive(&rig);
     child_pid(supervisor.id(), "input", WAIT).expect("input started");
-    let active = wait_state(&rig, "active", WAIT);
+    let active = rig.until_active(WAIT.as_secs_f64());
     assert_eq!(active["watchdog"]["state"], "active", "{active}");
     std::thread::sleep(Duration::from_millis(1500));
 
@@ -162,7 +162,7 @@ fn no_e_stop_is_lost_in_a_flood_and_a_reset_away_from_the_middle_needs_a_park_be
         );
         rig.operator_until("park", "parked", 20.0);
     }
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     eprintln!(
         "MATRIX | operator flood (200 commands, e-stop at 100 on its channel) | e-stop held 1 s | reset {offset_mm:.1} mm from the middle: {state}, strokes unmoved | start refused until park, then active"
     );
@@ -219,7 +219,7 @@ fn an_e_stop_button_and_a_start_in_the_same_millisecond_end_in_e_stop() {
     let held = status(&rig);
     assert_eq!(held["watchdog"]["state"], "e-stop", "{held}");
     rig.operator_until("reset", "parked", 10.0);
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     eprintln!(
         "MATRIX | e-stop button and operator start {within_us:.0} us apart while parked | e-stop, held 1 s | reset → parked, start → active"
     );
@@ -238,7 +238,7 @@ fn a_start_while_the_plc_is_still_parking_is_refused_with_its_reason() {
     );
     let (supervisor, report_path) = start_drive(&rig);
     child_pid(supervisor.id(), "input", WAIT).expect("input started");
-    let active = wait_state(&rig, "active", WAIT);
+    let active = rig.until_active(WAIT.as_secs_f64());
     assert_eq!(active["watchdog"]["state"], "active", "{active}");
     std::thread::sleep(Duration::from_millis(2000));
     rig.operator_until("park", "parked", 20.0);
@@ -283,7 +283,7 @@ fn a_start_while_the_plc_is_still_parking_is_refused_with_its_reason() {
     // Once the PLC is parked at the middle, a start drives.
     std::thread::sleep(Duration::from_millis(2500));
     if state == "parked" {
-        rig.operator_until("start", "active", 20.0);
+        rig.start_until_active(20.0);
     }
     eprintln!(
         "MATRIX | start while the PLC is still parking (PLC {plc_state}, {off_mm:.2} mm away) | watchdog {state}, refusal {refusal} | later start → active"

@@ -105,7 +105,7 @@ fn plc_event_drive(tag: &str, event_key: &str, at_s: f64, started: bool, expecte
     if state == "stopped" {
         rig.operator_until("park", "parked", 20.0);
     }
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     std::thread::sleep(Duration::from_millis(500));
     signal(supervisor.id(), "TERM");
     let exit = supervisor.wait().expect("supervisor ends");

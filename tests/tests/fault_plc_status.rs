@@ -296,7 +296,7 @@ fn a_plc_power_cycle_faults_and_start_waits_for_the_plc_parked_at_the_middle() {
     assert_eq!(parked["plc_link"]["plc_state"], "parked", "{parked}");
     rig.operator_until("reset", "parked", 20.0);
     let reset = status(&rig);
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     let started = status(&rig);
     let report = finish(&rig, supervisor);
     println!(
@@ -377,7 +377,7 @@ fn a_start_while_the_plc_is_still_parking_is_refused_then_allowed() {
     let parked = wait_for(&rig, 20.0, |s| {
         s["watchdog"]["state"] == "parked" && s["plc_link"]["plc_state"] == "parked"
     });
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     let started = status(&rig);
     let report = finish(&rig, supervisor);
     println!(

@@ -86,7 +86,7 @@ fn killing_the_supervisor_mid_drive_parks_then_every_stage_leaves() {
             .unwrap_or_else(|| panic!("{stage} started"));
         pids.push((stage, pid));
     }
-    rig.operator_until("start", "active", 20.0);
+    rig.start_until_active(20.0);
     // Drive for a while so that the platform is away from the middle.
     std::thread::sleep(Duration::from_millis(1500));
     let before = watchdog_status(&rig);
@@ -158,6 +158,37 @@ fn killing_the_supervisor_mid_drive_parks_then_every_stage_leaves() {
 /// SIGCONT; the run then stops cleanly with zero violations.
 #[test]
 fn stopping_the_supervisor_mid_drive_parks_the_platform() {
+    // A machine stall longer than the PLC's communication timeout while the supervisor
+    // is stopped makes the PLC park by itself first (the watchdog then latches
+    // `plc-fault`, a safe outcome, but not the one this case is about): then the case
+    // runs once more on a new rig.
+    for attempt in 1..=2 {
+        if stop_the_supervisor_mid_drive() {
+            return;
+        }
+        eprintln!("attempt {attempt} spoiled by a machine stall (PLC timed out first)");
+    }
+    panic!("both attempts were spoiled by a machine stall: the PLC timed out before the supervisor's silence was noticed");
+}
+
+/// Sends SIGCONT and SIGKILL to the supervisor when the test panics with it stopped.
+struct ContinueAndKillOnPanic(u32);
+
+impl Drop for ContinueAndKillOnPanic {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            // Not `signal`: an assertion here would abort the unwinding test.
+            for sig in ["-CONT", "-KILL"] {
+                let _ = std::process::Command::new("kill")
+                    .args([sig, &self.0.to_string()])
+                    .status();
+            }
+        }
+    }
+}
+
+/// One run of the case above; false when a machine stall spoiled it (see there).
+fn stop_the_supervisor_mid_drive() -> bool {
     let rig = TestRig::new("sup-stop", "[watchdog]\nsoft_start_s = 1.0\n");
     let config = load_config(&rig.config);
     let report_path = rig.path("report.json");
@@ -166,12 +197,14 @@ fn stopping_the_supervisor_mid_drive_parks_the_platform() {
         "--report",
         report_path.to_str().unwrap_or_default(),
     ]);
+    // A failing assertion must not leave the supervisor stopped and its stages driving.
+    let _guard = ContinueAndKillOnPanic(supervisor.id());
     child_pid(supervisor.id(), "input", Duration::from_secs(20)).expect("input started");
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while watchdog_status(&rig)["watchdog"]["state"] != "active" {
-        assert!(Instant::now() < deadline, "never active");
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    let active = rig.until_active(20.0);
+    assert_eq!(
+        active["watchdog"]["state"], "active",
+        "never active: {active}"
+    );
     std::thread::sleep(Duration::from_millis(1000));
     let watch = rig.spawn_watch(10.0);
     let stopped_ns = efds_system_tests::monotonic_ns();
@@ -179,6 +212,24 @@ fn stopping_the_supervisor_mid_drive_parks_the_platform() {
     let watched = efds_system_tests::finish_watch(watch);
     let fault = &watched["fault"];
     eprintln!("watch: {watched}");
+    if fault["state"] == "fault" && fault["reason"] == "plc-fault" {
+        signal(supervisor.id(), "CONT");
+        signal(supervisor.id(), "INT");
+        let _ = supervisor.wait_with_output();
+        // Only a PLC that really timed out spoils the case; nothing unsafe either way.
+        let report = read_json(&report_path);
+        assert!(
+            report["plc"]["comm_timeouts"].as_u64().unwrap_or(0) >= 1,
+            "plc-fault without a PLC communication timeout: {report}"
+        );
+        assert_eq!(
+            report["plc"]["violations"].as_u64(),
+            Some(0),
+            "{}",
+            report["plc"]
+        );
+        return false;
+    }
     assert_eq!(fault["state"], "parking", "{watched}");
     assert_eq!(fault["reason"], "supervisor-lost", "{watched}");
     // Noticed by the silence: after the timeout counted from the supervisor's last beat
@@ -217,6 +268,7 @@ fn stopping_the_supervisor_mid_drive_parks_the_platform() {
         report["plc"]
     );
     assert_eq!(report["parked"], true, "{report}");
+    true
 }
 
 /// A process that created `approved_setpoint` with four publisher slots (and holds a

@@ -47,7 +47,7 @@ fn a_dead_model_process_is_restarted_and_motion_resumes_only_on_an_operator_star
     // after the operator's reset/start. The IK is an event-driven relay.
     for process in ["vehicle", "ik"] {
         let pid = child_pid(supervisor.id(), process, Duration::from_secs(20)).expect("started");
-        rig.operator_until("start", "active", 20.0);
+        rig.start_until_active(20.0);
         std::thread::sleep(Duration::from_millis(300));
         signal(pid, "KILL");
         let restarted = new_pid(supervisor.id(), process, pid);
@@ -66,7 +66,7 @@ fn a_dead_model_process_is_restarted_and_motion_resumes_only_on_an_operator_star
         if watchdog_state(&rig) == "fault" {
             rig.operator_until("reset", "parked", 10.0);
         }
-        let active = rig.operator_until("start", "active", 20.0);
+        let active = rig.start_until_active(20.0);
         eprintln!("{process}: active again after the restart: {active}");
     }
     signal(supervisor.id(), "TERM");
