@@ -38,11 +38,12 @@ const ARRIVED_POSITION_M: f64 = 1e-4;
 const ARRIVED_SPEED_M_S: f64 = 1e-3;
 /// Tolerance for the 0.01 mm quantisation and rounding in the spike check, m.
 const SPIKE_TOLERANCE_M: f64 = 1e-4;
-/// The most periods of path one step may cover (see [`Watchdog::step`]): 250 ms, longer
-/// than the PLC's communication timeout (100 ms, docs/plc-protocol.md) and plc-udp's park
-/// after silence (50 ms), so that after any stall the PLC still follows, the path is where
-/// its own tracking took it over the stall (its stamps say that much time passed).
-const MAX_CATCH_UP_PERIODS: u32 = 250;
+/// The most path time one step may cover (see [`Watchdog::step`]), s: longer than the
+/// PLC's communication timeout (100 ms, docs/plc-protocol.md) and plc-udp's park after
+/// silence (50 ms), so that after any stall the PLC still follows, the path is where its
+/// own tracking took it over the stall (its stamps say that much time passed). In whole
+/// periods of the configured tick: 250 at 1 kHz, 1000 at 4 kHz.
+const MAX_CATCH_UP_S: f64 = 0.25;
 /// Position gain of the path follower, 1/s: a 20 ms time constant on top of the velocity
 /// feed-forward, slow enough that near the target neither the acceleration nor the jerk
 /// limit saturates (no limit cycle), fast enough to remove a few mm of error in 0.1 s.
@@ -588,10 +589,10 @@ impl Watchdog {
         // nothing for that long, gets one setpoint that far ahead, within the speed limit
         // over the time since the last one. The stamps cannot outrun the clock: an
         // accepted command's origin is at most 1 ms ahead of it, and a stamp never goes
-        // back. A step covers at most MAX_CATCH_UP_PERIODS: a longer stall is longer than
+        // back. A step covers at most MAX_CATCH_UP_S: a longer stall is longer than
         // the PLC's communication timeout, after which the PLC has parked by itself and
         // follows nothing before it is sent park.
-        let catch_up_periods = MAX_CATCH_UP_PERIODS;
+        let catch_up_periods = catch_up_periods(self.tick_period_s);
         let stamp_s = stamp_gap_ns.map_or(self.tick_period_s, |gap| gap as f64 * 1e-9);
         let covered_s = stamp_s.min(f64::from(catch_up_periods) * self.tick_period_s);
         if covered_s > 0.0 {
@@ -1355,6 +1356,12 @@ fn cap_velocity(axis: &Axis, wanted_m_s: f64, speed_limit_m_s: f64, limits: &Lim
     let up_m_s = braking(limits.stroke_high_m - axis.position_m).min(speed_limit_m_s);
     let down_m_s = braking(axis.position_m - limits.stroke_low_m).min(speed_limit_m_s);
     wanted_m_s.clamp(-down_m_s, up_m_s)
+}
+
+/// The most whole periods of `tick_period_s` one step may cover: [`MAX_CATCH_UP_S`].
+fn catch_up_periods(tick_period_s: f64) -> u32 {
+    // Less a hair, so that 0.25 s / 1 ms is 250 periods, not 251 by rounding.
+    ((MAX_CATCH_UP_S / tick_period_s) - 1e-6).ceil().max(1.0) as u32
 }
 
 /// One step of the acceleration- and jerk-limited tracking of a wanted speed.

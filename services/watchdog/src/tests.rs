@@ -2607,3 +2607,14 @@ fn a_stall_of_the_watchdog_puts_no_acceleration_on_the_stamps_that_the_path_does
         );
     }
 }
+
+/// A step covers at most 250 ms of path at every tick rate (the PLC's 100 ms
+/// communication timeout and more), in whole periods.
+#[test]
+fn the_catch_up_limit_is_a_time_at_every_tick_rate() {
+    assert_eq!(catch_up_periods(1e-3), 250);
+    assert_eq!(catch_up_periods(250e-6), 1000);
+    assert_eq!(catch_up_periods(500e-6), 500);
+    assert_eq!(catch_up_periods(10e-3), 25);
+    assert_eq!(catch_up_periods(3e-3), 84);
+}
