@@ -283,6 +283,17 @@ impl TestRig {
     /// repeated, at most [`STALL_RETRIES`] times, each said on stderr. Any other failure
     /// to reach active panics at once.
     pub fn start_until_active(&self, timeout_s: f64) -> serde_json::Value {
+        // A start sent while the watchdog's process still sets up its ports is never seen
+        // (efds-operator publishes at once; seen once right after the stages were
+        // spawned): first wait until the watchdog reports, i.e. runs its loop.
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while !self.status()["watchdog"]["state"].is_string() {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "the watchdog did not report within 20 s"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
         let timeout = timeout_s.to_string();
         for attempt in 0..=STALL_RETRIES {
             let output = self.operator(&["start", "--wait", "active", "--timeout", &timeout]);
