@@ -353,12 +353,18 @@ class ServiceSpec:
     max_subscribers: int
     history_size: int
     subscriber_buffer_size: int
+    subscriber_max_buffer_size: int
     max_listeners: int
     max_notifiers: int
 
     def full_name(self, prefix: str) -> str:
         """The full service name under a prefix: ``<prefix>/<name>``."""
         return f"{prefix.rstrip('/')}/{self.name}"
+
+
+#: The recorder's subscriber buffer on every service (the service's
+#: ``subscriber_max_buffer_size``); a stage's subscriber takes ``subscriber_buffer_size``.
+RECORDER_BUFFER_SIZE = 256
 
 
 def _spec(name: str, max_publishers: int, max_subscribers: int, buffer: int) -> ServiceSpec:
@@ -368,6 +374,7 @@ def _spec(name: str, max_publishers: int, max_subscribers: int, buffer: int) -> 
         max_subscribers=max_subscribers,
         history_size=1,
         subscriber_buffer_size=buffer,
+        subscriber_max_buffer_size=RECORDER_BUFFER_SIZE,
         max_listeners=max_subscribers,
         max_notifiers=max_publishers,
     )
@@ -382,6 +389,7 @@ def _model(name: str) -> ServiceSpec:
         max_subscribers=6,
         history_size=1,
         subscriber_buffer_size=4,
+        subscriber_max_buffer_size=RECORDER_BUFFER_SIZE,
         max_listeners=6,
         max_notifiers=2,
     )
@@ -657,7 +665,7 @@ class SampleService:
             .max_publishers(self.spec.max_publishers)
             .max_subscribers(self.spec.max_subscribers)
             .history_size(self.spec.history_size)
-            .subscriber_max_buffer_size(self.spec.subscriber_buffer_size)
+            .subscriber_max_buffer_size(self.spec.subscriber_max_buffer_size)
             .enable_safe_overflow(True)
             .max_nodes(MAX_NODES)
             .open_or_create()

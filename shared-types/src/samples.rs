@@ -1,8 +1,14 @@
 //! The sample layouts. Every sample starts with a [`SampleHeader`].
 //!
 //! Times are `CLOCK_MONOTONIC` nanoseconds of the machine the pipeline runs on.
+//!
+//! Every sample is also `serde` (the recorder's JSON messages, read back by `replay
+//! --from-mcap`) and carries a JSON schema (`schemars`) whose descriptions are these
+//! doc comments: a recording names every field and unit as this file does.
 
 use iceoryx2::prelude::ZeroCopySend;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 
 use crate::{LIMIT_KIND_SLOTS, MAX_ACTUATORS};
 
@@ -18,7 +24,9 @@ pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
 
 /// The header every sample starts with.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::SampleHeader.v2")]
 pub struct SampleHeader {
     /// The vehicle tick this sample derives from (1 ms ticks since the vehicle started;
@@ -89,7 +97,9 @@ macro_rules! impl_sample {
 
 /// The driver's controls, every 20 ms, from the input process.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::DriverInput.v2")]
 pub struct DriverInput {
     /// Common header.
@@ -117,7 +127,9 @@ impl_sample!(DriverInput, 2, 104);
 
 /// The vehicle's motion at the driver's head, every 1 ms, from the vehicle process.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::VehicleMotion.v2")]
 pub struct VehicleMotion {
     /// Common header.
@@ -157,7 +169,9 @@ impl_sample!(VehicleMotion, 2, 208);
 
 /// A pose of the platform relative to its neutral pose.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::Pose6.v1")]
 pub struct Pose6 {
     /// Surge (x), m. Zero on a 3-DOF rig.
@@ -176,7 +190,9 @@ pub struct Pose6 {
 
 /// The rates of a [`Pose6`].
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::PoseRate6.v1")]
 pub struct PoseRate6 {
     /// Surge rate, m/s.
@@ -195,7 +211,9 @@ pub struct PoseRate6 {
 
 /// The wanted platform pose, from the MCA, every 1 ms.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::PlatformPose.v2")]
 pub struct PlatformPose {
     /// Common header.
@@ -228,7 +246,9 @@ pub mod mca_flags {
 
 /// The actuator strokes for the wanted pose, from the IK, every 1 ms.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::ActuatorCommand.v2")]
 pub struct ActuatorCommand {
     /// Common header.
@@ -253,7 +273,9 @@ impl_sample!(ActuatorCommand, 2, 256);
 
 /// The setpoint the watchdog approved, the only thing plc-udp will ever encode.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::ApprovedSetpoint.v2")]
 pub struct ApprovedSetpoint {
     /// Common header (tick and origin of the command it answers; in states without a
@@ -276,7 +298,9 @@ impl_sample!(ApprovedSetpoint, 2, 160);
 
 /// The watchdog's state, counters and last transition, every tick it runs.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::WatchdogStatus.v4")]
 pub struct WatchdogStatus {
     /// Common header.
@@ -313,7 +337,9 @@ impl_sample!(WatchdogStatus, 4, 240);
 
 /// The PLC's status as plc-udp last received it, plus the link's own counters.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::PlcStatus.v4")]
 pub struct PlcStatus {
     /// Common header (tick of the last approved setpoint sent).
@@ -384,7 +410,9 @@ pub const PLC_REJECTION_SLOTS: usize = 16;
 
 /// A command of the operator or the supervisor to the watchdog.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::OperatorCommand.v2")]
 pub struct OperatorCommand {
     /// Common header (tick 0; origin = publish time).
@@ -398,7 +426,9 @@ impl_sample!(OperatorCommand, 2, 56);
 
 /// A process's liveness and loop statistics, about every 100 ms.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("efds::StageHeartbeat.v2")]
 pub struct StageHeartbeat {
     /// Common header (last tick processed).

@@ -24,8 +24,12 @@ pub struct ServiceSpec {
     pub max_subscribers: usize,
     /// Samples a late-joining subscriber receives.
     pub history_size: usize,
-    /// Samples a subscriber's buffer holds; with safe overflow the oldest is dropped.
+    /// Samples a stage's subscriber buffer holds; with safe overflow the oldest is dropped.
     pub subscriber_buffer_size: usize,
+    /// The service's largest subscriber buffer (its `subscriber_max_buffer_size`), taken
+    /// by the recorder and the live view, which poll every few milliseconds off the 1 ms
+    /// path: [`RECORDER_BUFFER_SIZE`] on every service.
+    pub subscriber_max_buffer_size: usize,
     /// Maximum number of listeners of the paired event service.
     pub max_listeners: usize,
     /// Maximum number of notifiers of the paired event service.
@@ -68,10 +72,17 @@ const fn spec(
         max_subscribers,
         history_size: 1,
         subscriber_buffer_size,
+        subscriber_max_buffer_size: RECORDER_BUFFER_SIZE,
         max_listeners: max_subscribers,
         max_notifiers: max_publishers,
     }
 }
+
+/// The recorder's subscriber buffer on every service: 256 samples, a quarter of a second
+/// of a 1 kHz stream, so that a recorder polling every 10 ms on a normal-priority thread
+/// misses nothing unless it stalls for 250 ms. Costs shared memory only (at most
+/// 6 subscribers × 256 samples × 328 bytes = 0.5 MB per service), no time on the path.
+pub const RECORDER_BUFFER_SIZE: usize = 256;
 
 /// A model service: one publisher, one more on a test rig for a buggy upstream.
 const fn model(name: &'static str) -> ServiceSpec {
@@ -207,6 +218,11 @@ mod tests {
         }
         for spec in ALL_SERVICES {
             assert!(spec.max_notifiers >= spec.publishers(true), "{}", spec.name);
+            assert!(
+                spec.subscriber_max_buffer_size >= spec.subscriber_buffer_size,
+                "{}",
+                spec.name
+            );
         }
     }
 }

@@ -287,7 +287,7 @@ fn a_service_created_first_with_other_qos_stops_the_supervisor_before_any_stage(
         .max_publishers(4)
         .max_subscribers(spec.max_subscribers)
         .history_size(spec.history_size)
-        .subscriber_max_buffer_size(spec.subscriber_buffer_size)
+        .subscriber_max_buffer_size(spec.subscriber_max_buffer_size)
         .enable_safe_overflow(true)
         .max_nodes(efds_runtime::ports::MAX_NODES)
         .create()

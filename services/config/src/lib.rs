@@ -12,6 +12,7 @@ pub mod mca;
 pub mod pipeline;
 pub mod platform;
 pub mod plc_sim;
+pub mod recording;
 pub mod road;
 mod section;
 pub mod telemetry;
@@ -30,6 +31,7 @@ pub use pipeline::{
 };
 pub use platform::PlatformParams;
 pub use plc_sim::PlcSimParams;
+pub use recording::RecordingParams;
 pub use road::{ObstacleParams, ObstacleTracks, RoadClassName, RoadParams};
 pub use telemetry::{TelemetryFormat, TelemetryParams};
 pub use vehicle::{TwoTrackParams, VehicleModelKind, VehicleParams, VehicleSource};
@@ -117,6 +119,8 @@ pub struct Config {
     pub road: RoadParams,
     /// The telemetry stream the vehicle stage follows with `vehicle.source = "telemetry"`.
     pub telemetry: TelemetryParams,
+    /// The run's recording and live view.
+    pub recording: RecordingParams,
 }
 
 impl Config {
@@ -153,6 +157,7 @@ impl Config {
         self.plc_sim.validate()?;
         self.road.validate()?;
         self.telemetry.validate()?;
+        self.recording.validate()?;
         self.validate_across_sections()
     }
 

@@ -117,7 +117,7 @@ fn expected_qos(spec: &ServiceSpec, fault_injection: bool) -> FoundQos {
         max_publishers: spec.publishers(fault_injection),
         max_subscribers: spec.max_subscribers,
         history_size: spec.history_size,
-        subscriber_buffer_size: spec.subscriber_buffer_size,
+        subscriber_buffer_size: spec.subscriber_max_buffer_size,
         safe_overflow: true,
         pubsub_max_nodes: MAX_NODES,
         max_notifiers: spec.max_notifiers,
@@ -350,7 +350,7 @@ impl<S: Carried> SampleService<S> {
             .max_publishers(publishers)
             .max_subscribers(spec.max_subscribers)
             .history_size(spec.history_size)
-            .subscriber_max_buffer_size(spec.subscriber_buffer_size)
+            .subscriber_max_buffer_size(spec.subscriber_max_buffer_size)
             .enable_safe_overflow(true)
             .max_nodes(MAX_NODES);
         let pubsub = match mode {
@@ -455,16 +455,28 @@ impl<S: Carried> SampleService<S> {
 
     /// A subscriber that is never woken (no listener): see [`PassiveSubscriber`].
     pub fn passive_subscriber(&self) -> Result<PassiveSubscriber<S>, PortError> {
+        self.passive_subscriber_with(self.spec.subscriber_buffer_size)
+    }
+
+    fn passive_subscriber_with(&self, buffer: usize) -> Result<PassiveSubscriber<S>, PortError> {
         let subscriber = self
             .pubsub
             .subscriber_builder()
-            .buffer_size(self.spec.subscriber_buffer_size)
+            .buffer_size(buffer)
             .create()
             .map_err(|e| PortError::new("cannot create subscriber for service", &self.name, e))?;
         Ok(PassiveSubscriber {
             name: self.name.clone(),
             subscriber,
         })
+    }
+
+    /// A passive subscriber with the service's largest buffer
+    /// ([`ServiceSpec::subscriber_max_buffer_size`]), for the recorder and the live view:
+    /// polled every few milliseconds off the 1 ms path, it holds a quarter of a second of
+    /// a 1 kHz stream before the oldest sample is dropped.
+    pub fn recording_subscriber(&self) -> Result<PassiveSubscriber<S>, PortError> {
+        self.passive_subscriber_with(self.spec.subscriber_max_buffer_size)
     }
 
     /// A subscriber that can wait for the publisher's wake-up.
@@ -501,6 +513,15 @@ impl<S: Carried> PassiveSubscriber<S> {
         self.subscriber
             .receive()
             .map(|sample| sample.map(|s| *s))
+            .map_err(|e| PortError::new("cannot receive on", &self.name, e))
+    }
+
+    /// The next received sample with the id of the publisher that sent it (iceoryx2's
+    /// unique publisher id: sequence numbers count per publisher).
+    pub fn receive_with_publisher(&self) -> Result<Option<(S, u128)>, PortError> {
+        self.subscriber
+            .receive()
+            .map(|sample| sample.map(|s| (*s, s.header().publisher_id().value())))
             .map_err(|e| PortError::new("cannot receive on", &self.name, e))
     }
 
@@ -781,7 +802,7 @@ mod tests {
             .max_publishers(4)
             .max_subscribers(spec.max_subscribers)
             .history_size(spec.history_size)
-            .subscriber_max_buffer_size(spec.subscriber_buffer_size)
+            .subscriber_max_buffer_size(spec.subscriber_max_buffer_size)
             .enable_safe_overflow(true)
             .max_nodes(MAX_NODES)
             .create()

@@ -79,6 +79,41 @@ impl ChildSpec {
         })
     }
 
+    /// The recorder: records every service to `out` (MCAP); its summary goes to a
+    /// private temporary file, and at the end it attaches `report_from` (the report the
+    /// supervisor writes just before it stops the recorder).
+    pub fn recorder(
+        bin_dir: &Path,
+        config: Option<&Path>,
+        prefix: &str,
+        out: &Path,
+        report_from: &Path,
+    ) -> anyhow::Result<Self> {
+        let summary =
+            std::env::temp_dir().join(format!("efds-recorder-{}.json", std::process::id()));
+        let mut args: Vec<OsString> = Vec::new();
+        if let Some(config) = config {
+            args.push("--config".into());
+            args.push(config.as_os_str().to_owned());
+        }
+        for (flag, value) in [
+            ("--prefix", prefix.as_ref()),
+            ("--out", out.as_os_str()),
+            ("--summary", summary.as_os_str()),
+            ("--report-from", report_from.as_os_str()),
+        ] {
+            args.push(flag.into());
+            args.push(value.to_owned());
+        }
+        Ok(Self {
+            name: "recorder".into(),
+            path: binary(bin_dir, "recorder")?,
+            args,
+            report_path: Some(summary),
+            quiet_stdout: true,
+        })
+    }
+
     /// Start it: in its own process group (a Ctrl-C at the terminal reaches only the
     /// supervisor, which parks before it stops the children), and with SIGTERM as its
     /// parent-death signal (if the supervisor is killed, plc-udp still sends park).

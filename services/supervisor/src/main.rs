@@ -29,7 +29,7 @@ use shared_types::{
 use children::{Child, ChildSpec};
 use efds_supervisor::policy::{self, ExitDecision, RestartPolicy, StopReason, STAGES};
 use efds_supervisor::report::{
-    CpuLatencyReport, PlcSimReport, ProcessReport, RestartReport, RunReport,
+    CpuLatencyReport, PlcSimReport, ProcessReport, RecordingReport, RestartReport, RunReport,
 };
 
 /// Start the EFDS motion pipeline and run it.
@@ -54,6 +54,9 @@ struct Args {
     /// Print no status line each second (the summary is still printed).
     #[arg(long)]
     quiet: bool,
+    /// Record every sample of the run to this MCAP file (`[recording] path` for one run).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -292,6 +295,28 @@ fn run() -> anyhow::Result<ExitCode> {
     ports.beat()?;
     let mut observed = Observed::default();
 
+    // Side processes off the 1 ms path, started before the stages so that the recording
+    // has the run from its first sample; not watched as stages are (their failure never
+    // stops the pipeline), stopped after everything else.
+    let record_path = args.record.clone().or_else(|| {
+        (!config.recording.path.is_empty()).then(|| PathBuf::from(&config.recording.path))
+    });
+    let report_for_recording =
+        std::env::temp_dir().join(format!("efds-report-{}.json", std::process::id()));
+    let mut recorder = match &record_path {
+        Some(out) => Some(
+            ChildSpec::recorder(
+                &bin_dir,
+                args.config.as_deref(),
+                &prefix,
+                out,
+                &report_for_recording,
+            )?
+            .spawn()?,
+        ),
+        None => None,
+    };
+
     let started = Instant::now();
     let mut children: Vec<Child> = Vec::new();
     for spec in specs {
@@ -391,6 +416,18 @@ fn run() -> anyhow::Result<ExitCode> {
         restarts,
         cpu_latency,
     );
+    let mut report = report;
+    if let Some(mut recorder) = recorder.take() {
+        // The recording gets the report of the run (all but its own counts), then ends.
+        let _ = report.write(&report_for_recording);
+        recorder.terminate(Duration::from_secs(20));
+        let _ = std::fs::remove_file(&report_for_recording);
+        report.recording = Some(RecordingReport::from_text(
+            record_path.as_deref().unwrap_or(Path::new("")),
+            recorder.read_report().as_deref(),
+            recorder.exit_text(),
+        ));
+    }
     println!("{}", report.summary());
     if let Some(path) = &args.report {
         report
@@ -560,6 +597,7 @@ fn build_report(
         restarts,
         cpu_latency,
         foreign_heartbeats: observed.foreign_heartbeats,
+        recording: None,
     }
 }
 

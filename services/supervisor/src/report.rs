@@ -135,6 +135,53 @@ impl PlcSimReport {
     }
 }
 
+/// The recorder's outcome (`supervisor --record`, `[recording] path`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingReport {
+    /// The MCAP file.
+    pub path: String,
+    /// The recorder's summary as it wrote it (Null when there was none).
+    pub json: Value,
+    /// How the recorder process ended ("ok", "exit code 1", ...).
+    pub exit: String,
+}
+
+impl RecordingReport {
+    /// From the recorder's summary file (None: it wrote none) and its exit.
+    pub fn from_text(path: &Path, text: Option<&str>, exit: String) -> Self {
+        Self {
+            path: path.display().to_string(),
+            json: text
+                .and_then(|t| serde_json::from_str(t).ok())
+                .unwrap_or(Value::Null),
+            exit,
+        }
+    }
+
+    /// "ok", or why the recording is not whole.
+    pub fn outcome(&self) -> String {
+        match self.json["outcome"].as_str() {
+            Some("ok") if self.exit == "ok" => "ok".to_string(),
+            Some("ok") => format!("the recorder ended with {}", self.exit),
+            Some(why) => why.to_string(),
+            None => format!(
+                "the recorder wrote no summary (it ended with {})",
+                self.exit
+            ),
+        }
+    }
+
+    fn to_json(&self) -> Value {
+        json!({
+            "path": self.path,
+            "outcome": self.outcome(),
+            "messages": self.json["messages"],
+            "missed": self.json["missed"],
+            "channels": self.json["channels"],
+        })
+    }
+}
+
 /// The CPU wake-up latency request the supervisor held for the run
 /// (`pipeline.cpu_dma_latency_us`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -187,6 +234,8 @@ pub struct RunReport {
     /// Heartbeats ignored because another pid than the one started for that stage sent
     /// them (a stray or foreign process on the heartbeat service).
     pub foreign_heartbeats: u64,
+    /// The recording, when the run was recorded.
+    pub recording: Option<RecordingReport>,
 }
 
 impl RunReport {
@@ -247,6 +296,15 @@ impl RunReport {
                         .collect::<Vec<_>>()
                 )),
                 Ok(_) => {}
+            }
+        }
+        if let Some(recording) = &self.recording {
+            let outcome = recording.outcome();
+            if outcome != "ok" {
+                problems.push(format!(
+                    "the recording {} is not whole: {outcome}",
+                    recording.path
+                ));
             }
         }
         problems
@@ -339,6 +397,7 @@ impl RunReport {
             "cpu_dma_latency": self.cpu_latency.to_json(),
             "end_to_end_latency_us": latency,
             "processes": processes,
+            "recording": self.recording.as_ref().map_or(Value::Null, RecordingReport::to_json),
             "watchdog": watchdog,
             "plc_link": plc_link,
             "plc": plc,
@@ -373,7 +432,15 @@ impl RunReport {
             plc["violations"],
             plc["final_strokes_m"],
             self.parked
-        )
+        ) + &self.recording.as_ref().map_or_else(String::new, |r| {
+            format!(
+                "\nsummary: recording {}: {} messages, {} missed; {}",
+                r.path,
+                r.json["messages"],
+                r.json["missed"],
+                r.outcome()
+            )
+        })
     }
 }
 
@@ -429,6 +496,7 @@ mod tests {
                 held: true,
                 effective_us: Some(0),
             },
+            recording: None,
         }
     }
 

@@ -248,6 +248,7 @@ fn services() -> Map<String, Value> {
                     "max_subscribers": spec.max_subscribers,
                     "history_size": spec.history_size,
                     "subscriber_buffer_size": spec.subscriber_buffer_size,
+                    "subscriber_max_buffer_size": spec.subscriber_max_buffer_size,
                     "max_listeners": spec.max_listeners,
                     "max_notifiers": spec.max_notifiers,
                 }),

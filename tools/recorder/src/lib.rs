@@ -1,0 +1,20 @@
+//! Recordings of EFDS runs.
+//!
+//! - [`channels`]: what is recorded: every service of a pipeline, one MCAP channel each,
+//!   its sample type, JSON schema and JSON encoding (field names and units as in
+//!   shared-types);
+//! - [`gaps`]: samples a subscriber missed, from the per-publisher sequence numbers;
+//! - [`write`]: the MCAP file (zstd chunks, the run's metadata and attachments);
+//! - [`read`]: a recording read back: summary, messages, CSV export, vehicle motion for
+//!   `replay --from-mcap`;
+//!
+//! The `recorder` binary is the process shell (passive subscribers polled on its own
+//! clock, never a listener on the 1 ms path); `efds-inspect` reads recordings.
+
+pub mod channels;
+pub mod gaps;
+pub mod read;
+pub mod write;
+
+#[cfg(test)]
+mod tests;
