@@ -9,6 +9,10 @@
 //!   leaves soft start/active (its state, reason and fault kind, and how far from the
 //!   middle and how fast the approved path was just before), then the time the PLC
 //!   reports parked with every actuator at the middle; print that as one JSON line.
+//! - `tui`: the operator console ([`tui`]): state, faults, loop times, latency, strokes
+//!   and tilt against their limits, live; keys for start, park, reset and e-stop.
+
+mod tui;
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -65,6 +69,9 @@ enum Command {
         #[arg(long, default_value_t = 1e-4)]
         tolerance_m: f64,
     },
+    /// The operator console: the pipeline's state live, keys s start, p park, r reset,
+    /// space/Esc e-stop, q quit. Waits for the pipeline (and for it to come back).
+    Tui,
 }
 
 #[derive(Debug, clap::Args)]
@@ -102,6 +109,7 @@ fn run() -> anyhow::Result<()> {
             timeout,
             tolerance_m,
         } => return watch(&node, &config, *timeout, *tolerance_m),
+        Command::Tui => return tui::run(&node, &config),
     };
     let wanted = match &send.wait {
         Some(text) => Some(parse_state(text)?),
