@@ -165,7 +165,7 @@ fn a_recorded_run_opens_in_the_independent_mcap_reader_with_every_channel() {
 
     if let Some(view) = python_view(&out) {
         for name in &services {
-            let channel = &view["channels"][*name];
+            let channel = &view["channels"][format!("/{name}")];
             assert_eq!(channel["schema_encoding"], "jsonschema", "{name}");
             assert_eq!(channel["message_encoding"], "json", "{name}");
             assert_eq!(channel["messages"].as_u64(), Some(count(name)), "{name}");

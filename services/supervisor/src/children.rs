@@ -114,6 +114,24 @@ impl ChildSpec {
         })
     }
 
+    /// The live view (a Foxglove WebSocket server on `[recording] live_view_address`).
+    pub fn live_view(bin_dir: &Path, config: Option<&Path>, prefix: &str) -> anyhow::Result<Self> {
+        let mut args: Vec<OsString> = Vec::new();
+        if let Some(config) = config {
+            args.push("--config".into());
+            args.push(config.as_os_str().to_owned());
+        }
+        args.push("--prefix".into());
+        args.push(prefix.into());
+        Ok(Self {
+            name: "efds-live".into(),
+            path: binary(bin_dir, "efds-live")?,
+            args,
+            report_path: None,
+            quiet_stdout: true,
+        })
+    }
+
     /// Start it: in its own process group (a Ctrl-C at the terminal reaches only the
     /// supervisor, which parks before it stops the children), and with SIGTERM as its
     /// parent-death signal (if the supervisor is killed, plc-udp still sends park).

@@ -57,6 +57,10 @@ struct Args {
     /// Record every sample of the run to this MCAP file (`[recording] path` for one run).
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<PathBuf>,
+    /// Serve the live view during the run (`[recording] live_view` for one run): a
+    /// Foxglove WebSocket server on `[recording] live_view_address`.
+    #[arg(long)]
+    live: bool,
 }
 
 fn main() -> ExitCode {
@@ -317,6 +321,12 @@ fn run() -> anyhow::Result<ExitCode> {
         None => None,
     };
 
+    let mut live_view = if args.live || config.recording.live_view {
+        Some(ChildSpec::live_view(&bin_dir, args.config.as_deref(), &prefix)?.spawn()?)
+    } else {
+        None
+    };
+
     let started = Instant::now();
     let mut children: Vec<Child> = Vec::new();
     for spec in specs {
@@ -417,6 +427,10 @@ fn run() -> anyhow::Result<ExitCode> {
         cpu_latency,
     );
     let mut report = report;
+    if let Some(mut live) = live_view.take() {
+        live.terminate(Duration::from_secs(5));
+        report.live_view = Some(live.exit_text());
+    }
     if let Some(mut recorder) = recorder.take() {
         // The recording gets the report of the run (all but its own counts), then ends.
         let _ = report.write(&report_for_recording);
@@ -598,6 +612,7 @@ fn build_report(
         cpu_latency,
         foreign_heartbeats: observed.foreign_heartbeats,
         recording: None,
+        live_view: None,
     }
 }
 

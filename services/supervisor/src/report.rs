@@ -236,6 +236,8 @@ pub struct RunReport {
     pub foreign_heartbeats: u64,
     /// The recording, when the run was recorded.
     pub recording: Option<RecordingReport>,
+    /// How the live view ended ("ok" after the supervisor stopped it), when it was served.
+    pub live_view: Option<String>,
 }
 
 impl RunReport {
@@ -297,6 +299,9 @@ impl RunReport {
                 )),
                 Ok(_) => {}
             }
+        }
+        if let Some(exit) = self.live_view.as_ref().filter(|e| *e != "ok") {
+            problems.push(format!("the live view (efds-live) ended: {exit}"));
         }
         if let Some(recording) = &self.recording {
             let outcome = recording.outcome();
@@ -398,6 +403,7 @@ impl RunReport {
             "end_to_end_latency_us": latency,
             "processes": processes,
             "recording": self.recording.as_ref().map_or(Value::Null, RecordingReport::to_json),
+            "live_view": self.live_view,
             "watchdog": watchdog,
             "plc_link": plc_link,
             "plc": plc,
@@ -497,6 +503,7 @@ mod tests {
                 effective_us: Some(0),
             },
             recording: None,
+            live_view: None,
         }
     }
 

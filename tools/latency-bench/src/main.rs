@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
-use efds_latency_bench::mode::{ModeResult, MODE_NAMES};
+use efds_latency_bench::mode::{ModeResult, EXTRA_MODE_NAMES, MODE_NAMES};
 use efds_latency_bench::setup::{
     binaries_dir, free_udp_port, private_config, Conditions, CpuLoad, DEFAULT_CONFIG_TOML,
 };
@@ -49,7 +49,8 @@ struct Cli {
     /// Skip the payload checks (headers, CRC, sequence, stroke range).
     #[arg(long)]
     no_payload_check: bool,
-    /// The modes to run, comma-separated (default: all four).
+    /// The modes to run, comma-separated (default: all four; `iceoryx2_side` adds the
+    /// pipeline with the recorder and the live view running).
     #[arg(long, value_delimiter = ',', value_name = "MODES")]
     modes: Vec<String>,
     /// Base config (default: the built-in config/default.toml); rate, prefix, UDP ports
@@ -141,10 +142,15 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     } else {
         let mut modes = Vec::new();
         for mode in &cli.modes {
-            let Some(known) = MODE_NAMES.iter().find(|m| **m == mode.as_str()) else {
+            let Some(known) = MODE_NAMES
+                .iter()
+                .chain(&EXTRA_MODE_NAMES)
+                .find(|m| **m == mode.as_str())
+            else {
                 bail!(
-                    "--modes {mode} is not allowed: expected a comma-separated list of {}",
-                    MODE_NAMES.join(", ")
+                    "--modes {mode} is not allowed: expected a comma-separated list of {}, {}",
+                    MODE_NAMES.join(", "),
+                    EXTRA_MODE_NAMES.join(", ")
                 );
             };
             modes.push(*known);
@@ -204,13 +210,14 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
             conditions.rate_hz, conditions.duration_s
         );
         let result = match mode {
-            "iceoryx2" => pipeline::run_iceoryx2(
+            "iceoryx2" | "iceoryx2_side" => pipeline::run_iceoryx2(
                 &config,
                 &config_path,
                 &out_dir,
                 &bin_dir,
                 &conditions,
                 duration,
+                mode == "iceoryx2_side",
             ),
             "threads_crossbeam" => threads::run_threads_crossbeam(&config, &conditions, duration),
             "udp_loopback" => {

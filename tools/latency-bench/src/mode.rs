@@ -22,6 +22,11 @@ pub const MODE_NAMES: [&str; 4] = [
     "timer_floor",
 ];
 
+/// Modes run only when asked for by name (`--modes`): the iceoryx2 pipeline with the
+/// side processes a run may add, the recorder (every sample to MCAP) and the live view
+/// (a Foxglove WebSocket server, no client), to compare with `iceoryx2` in one run.
+pub const EXTRA_MODE_NAMES: [&str; 1] = ["iceoryx2_side"];
+
 /// What one mode measured.
 #[derive(Debug, Clone)]
 pub struct ModeResult {

@@ -143,7 +143,9 @@ fn header_ok<S: Sample>(header: &SampleHeader) -> bool {
         && header.t_input_receive_ns >= header.t_origin_ns
 }
 
-/// Run the pipeline for `duration` after start-up and warm-up.
+/// Run the pipeline for `duration` after start-up and warm-up; with `side_processes`
+/// also the recorder (to `work_dir/side.mcap`) and the live view (on a free port, no
+/// client), started after the stages as the supervisor starts them before.
 pub fn run_iceoryx2(
     config: &Config,
     config_path: &Path,
@@ -151,6 +153,7 @@ pub fn run_iceoryx2(
     bin_dir: &Path,
     conditions: &Conditions,
     duration: Duration,
+    side_processes: bool,
 ) -> anyhow::Result<ModeResult> {
     quiet_iceoryx2_logging();
     if let Err(err) = cleanup_dead_nodes() {
@@ -205,6 +208,38 @@ pub fn run_iceoryx2(
         ));
     }
 
+    if side_processes {
+        let recording = work_dir.join("side.mcap");
+        children.0.push((
+            "recorder".into(),
+            spawn(
+                bin_dir,
+                "recorder",
+                &[
+                    "--config".as_ref(),
+                    config_arg,
+                    "--out".as_ref(),
+                    recording.as_os_str(),
+                ],
+                &log("recorder"),
+            )?,
+        ));
+        children.0.push((
+            "efds-live".into(),
+            spawn(
+                bin_dir,
+                "efds-live",
+                &[
+                    "--config".as_ref(),
+                    config_arg,
+                    "--address".as_ref(),
+                    "127.0.0.1:0".as_ref(),
+                ],
+                &log("efds-live"),
+            )?,
+        ));
+    }
+
     // Every stage ready, then the start command (the supervisor's auto start).
     let started = Instant::now();
     let mut ready = [false; 6];
@@ -247,7 +282,11 @@ pub fn run_iceoryx2(
         signal(plc_sim, libc::SIGUSR1);
     }
 
-    let mut result = ModeResult::new("iceoryx2")?;
+    let mut result = ModeResult::new(if side_processes {
+        "iceoryx2_side"
+    } else {
+        "iceoryx2"
+    })?;
     let period_ns = conditions.period_ns();
     let poll_ns = (period_ns * 2).min(1_000_000);
     let stroke_max_m = config.platform.stroke_max_m;

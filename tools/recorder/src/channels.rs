@@ -83,13 +83,22 @@ pub struct RecordedChannel {
     pub service: ServiceSpec,
     /// The sample type.
     pub kind: SampleKind,
+    /// The topic: `/` and the service's name below the prefix (`/vehicle_motion`), the
+    /// form Foxglove's message paths take (`/vehicle_motion.roll_rad`).
+    pub topic: &'static str,
 }
 
 impl RecordedChannel {
-    /// The MCAP topic: the service's name below the prefix (`vehicle_motion`, ...).
+    /// The topic (`/vehicle_motion`, ...).
     pub fn topic(&self) -> &'static str {
-        self.service.name
+        self.topic
     }
+}
+
+/// A topic without its leading `/` (`vehicle_motion`): the service's name, and the name
+/// of its CSV file.
+pub fn service_name_of(topic: &str) -> &str {
+    topic.trim_start_matches('/')
 }
 
 /// Every service of a pipeline with its sample type, in `shared_types::ALL_SERVICES` order.
@@ -97,56 +106,70 @@ pub const RECORDED: &[RecordedChannel] = &[
     RecordedChannel {
         service: DRIVER_INPUT,
         kind: SampleKind::DriverInput,
+        topic: "/driver_input",
     },
     RecordedChannel {
         service: VEHICLE_MOTION,
         kind: SampleKind::VehicleMotion,
+        topic: "/vehicle_motion",
     },
     RecordedChannel {
         service: PLATFORM_POSE,
         kind: SampleKind::PlatformPose,
+        topic: "/platform_pose",
     },
     RecordedChannel {
         service: ACTUATOR_COMMAND,
         kind: SampleKind::ActuatorCommand,
+        topic: "/actuator_command",
     },
     RecordedChannel {
         service: APPROVED_SETPOINT,
         kind: SampleKind::ApprovedSetpoint,
+        topic: "/approved_setpoint",
     },
     RecordedChannel {
         service: WATCHDOG_STATUS,
         kind: SampleKind::WatchdogStatus,
+        topic: "/watchdog_status",
     },
     RecordedChannel {
         service: PLC_STATUS,
         kind: SampleKind::PlcStatus,
+        topic: "/plc_status",
     },
     RecordedChannel {
         service: OPERATOR_COMMAND,
         kind: SampleKind::OperatorCommand,
+        topic: "/operator_command",
     },
     RecordedChannel {
         service: STAGE_HEARTBEAT,
         kind: SampleKind::StageHeartbeat,
+        topic: "/stage_heartbeat",
     },
     RecordedChannel {
         service: VEHICLE_MOTION_EXTERNAL,
         kind: SampleKind::VehicleMotion,
+        topic: "/vehicle_motion_external",
     },
     RecordedChannel {
         service: SUPERVISOR_HEARTBEAT,
         kind: SampleKind::StageHeartbeat,
+        topic: "/supervisor_heartbeat",
     },
     RecordedChannel {
         service: OPERATOR_ESTOP,
         kind: SampleKind::OperatorCommand,
+        topic: "/operator_estop",
     },
 ];
 
-/// The recorded channel of a topic.
+/// The recorded channel of a topic, with or without its leading `/`.
 pub fn by_topic(topic: &str) -> Option<&'static RecordedChannel> {
-    RECORDED.iter().find(|c| c.topic() == topic)
+    RECORDED
+        .iter()
+        .find(|c| service_name_of(c.topic) == service_name_of(topic))
 }
 
 #[cfg(test)]
@@ -158,8 +181,15 @@ mod tests {
     #[test]
     fn every_service_of_a_pipeline_is_recorded_once() {
         let topics: Vec<&str> = RECORDED.iter().map(RecordedChannel::topic).collect();
-        let services: Vec<&str> = shared_types::ALL_SERVICES.iter().map(|s| s.name).collect();
+        let services: Vec<String> = shared_types::ALL_SERVICES
+            .iter()
+            .map(|s| format!("/{}", s.name))
+            .collect();
         assert_eq!(topics, services);
+        for channel in RECORDED {
+            assert_eq!(service_name_of(channel.topic), channel.service.name);
+            assert_eq!(by_topic(channel.service.name), Some(channel));
+        }
     }
 
     #[allow(unsafe_code)]

@@ -5,6 +5,7 @@
 //!   shared-types);
 //! - [`gaps`]: samples a subscriber missed, from the per-publisher sequence numbers;
 //! - [`write`]: the MCAP file (zstd chunks, the run's metadata and attachments);
+//! - [`taps`]: the side processes' subscribers on every service, drained into a sink;
 //! - [`read`]: a recording read back: summary, messages, CSV export, vehicle motion for
 //!   `replay --from-mcap`;
 //!
@@ -14,6 +15,7 @@
 pub mod channels;
 pub mod gaps;
 pub mod read;
+pub mod taps;
 pub mod write;
 
 #[cfg(test)]

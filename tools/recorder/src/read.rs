@@ -11,6 +11,7 @@ use serde::Serialize;
 use serde_json::Value;
 use shared_types::{LimitKind, TransitionReason, WatchdogState};
 
+use crate::channels::service_name_of;
 use crate::write::{MISSED_METADATA, RUN_METADATA};
 
 /// Why a recording cannot be read.
@@ -187,7 +188,7 @@ impl RecordingFile {
         Ok(out)
     }
 
-    /// The samples of one topic as their shared-types type, in publish order, and the
+    /// The samples of one topic (with or without its leading `/`) as their shared-types type, in publish order, and the
     /// number of messages that did not decode (a NaN or an infinity is recorded as JSON
     /// `null`, which no `f64` field takes).
     pub fn samples<S: DeserializeOwned>(&self, topic: &str) -> Result<(Vec<S>, usize), ReadError> {
@@ -196,7 +197,7 @@ impl RecordingFile {
         let mut undecodable = 0;
         for message in stream {
             let message = message.map_err(|e| self.mcap_error(e))?;
-            if message.channel.topic != topic {
+            if service_name_of(&message.channel.topic) != service_name_of(topic) {
                 continue;
             }
             match serde_json::from_slice::<S>(&message.data) {
@@ -304,7 +305,10 @@ impl RecordingFile {
         let mut initial_state = None;
         let mut previous: Option<u64> = None;
         let mut last_status: Option<&Value> = None;
-        for message in messages.iter().filter(|m| m.topic == "watchdog_status") {
+        for message in messages
+            .iter()
+            .filter(|m| service_name_of(&m.topic) == "watchdog_status")
+        {
             let state = message.value["state"].as_u64().unwrap_or(u64::MAX);
             if previous.is_some_and(|p| p != state) {
                 let fault = message.value["fault_limit"].as_u64().unwrap_or(u64::MAX);
@@ -368,7 +372,7 @@ impl RecordingFile {
         })
     }
 
-    /// Write every channel with messages to `DIR/<topic>.csv`: a column `t_s` (publish
+    /// Write every channel with messages to `DIR/<service>.csv` (`vehicle_motion.csv`): a column `t_s` (publish
     /// time since the recording started) and one per field, nested fields joined with
     /// `.` and array elements numbered (`stroke_m.0`); NaN (recorded as `null`) is an
     /// empty cell. Returns the files written.
@@ -386,7 +390,7 @@ impl RecordingFile {
             row.clear();
             flatten("", &message.value, &mut row);
             if !files.contains_key(&message.topic) {
-                let path = dir.join(format!("{}.csv", message.topic));
+                let path = dir.join(format!("{}.csv", service_name_of(&message.topic)));
                 let file = std::fs::File::create(&path).map_err(|source| ReadError::Export {
                     path: path.clone(),
                     source,

@@ -12,7 +12,10 @@ use crate::read::RecordingFile;
 use crate::write::{Recording, RunInfo};
 
 fn index(topic: &str) -> usize {
-    RECORDED.iter().position(|c| c.topic() == topic).unwrap()
+    RECORDED
+        .iter()
+        .position(|c| c.service.name == topic)
+        .unwrap()
 }
 
 fn header(sequence: u32, t_publish_ns: u64) -> SampleHeader {
@@ -154,7 +157,7 @@ fn a_recording_reads_back_with_its_counts_misses_and_state_changes() {
     let motion = summary
         .channels
         .iter()
-        .find(|c| c.topic == "vehicle_motion")
+        .find(|c| c.topic == "/vehicle_motion")
         .unwrap();
     assert_eq!((motion.messages, motion.missed), (107, Some(3)));
     assert_eq!(motion.schema, "efds::VehicleMotion.v2");
@@ -208,6 +211,9 @@ fn samples_decode_as_their_type_and_nan_is_counted_not_invented() {
     let (_dir, path) = recorded();
     let file = RecordingFile::open(&path).unwrap();
     let (motions, undecodable) = file.samples::<VehicleMotion>("vehicle_motion").unwrap();
+    // The topic's own form finds the same samples.
+    let (again, _) = file.samples::<VehicleMotion>("/vehicle_motion").unwrap();
+    assert_eq!(again.len(), motions.len());
     // The second publisher's NaN speeds are JSON null: they do not decode.
     assert_eq!((motions.len(), undecodable), (97, 10));
     assert_eq!(motions[0].specific_force_head_m_s2, [-3.0, 0.5, 9.81]);

@@ -17,18 +17,13 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use efds_recording::channels::RECORDED;
+use efds_recording::taps::{open_taps, realtime_minus_monotonic_ns, SampleSink};
 use efds_recording::write::{ChannelCounts, RecordError, Recording, RunInfo};
 use efds_runtime::clock::monotonic_ns;
-use efds_runtime::ports::{
-    create_node, quiet_iceoryx2_logging, Ipc, Node, PassiveSubscriber, PortError, SampleService,
-};
+use efds_runtime::ports::{create_node, quiet_iceoryx2_logging, PortError};
 use efds_runtime::signals::ShutdownFlag;
 use serde::Serialize;
-use shared_types::{
-    ActuatorCommand, ApprovedSetpoint, Carried, DriverInput, OperatorCommand, PlatformPose,
-    PlcStatus, Sample, ServiceSpec, StageHeartbeat, VehicleMotion, WatchdogStatus,
-};
+use shared_types::Sample;
 
 /// Record a running EFDS pipeline to MCAP.
 #[derive(Debug, Parser)]
@@ -54,30 +49,8 @@ struct Args {
     wait_s: f64,
 }
 
-/// One service's subscriber, type-erased so that the loop drains them all alike.
-trait Tap {
-    /// Drain the subscriber into the recording; the number of samples written.
-    fn drain(
-        &mut self,
-        index: usize,
-        recording: &mut Recording<BufWriter<std::fs::File>>,
-    ) -> Result<usize, Failure>;
-}
-
-impl<S: Carried + Serialize> Tap for PassiveSubscriber<S> {
-    fn drain(
-        &mut self,
-        index: usize,
-        recording: &mut Recording<BufWriter<std::fs::File>>,
-    ) -> Result<usize, Failure> {
-        let mut n = 0;
-        while let Some((sample, publisher)) = self.receive_with_publisher()? {
-            recording.write(index, publisher, &sample)?;
-            n += 1;
-        }
-        Ok(n)
-    }
-}
+/// The recording as the taps' sink.
+struct Sink(Recording<BufWriter<std::fs::File>>);
 
 #[derive(Debug, thiserror::Error)]
 enum Failure {
@@ -87,35 +60,16 @@ enum Failure {
     Record(#[from] RecordError),
 }
 
-fn tap<S: Carried + Serialize + Sample>(
-    node: &Node<Ipc>,
-    prefix: &str,
-    spec: ServiceSpec,
-    wait: Duration,
-) -> anyhow::Result<Box<dyn Tap>> {
-    let service = SampleService::<S>::open_waiting_as(node, prefix, spec, wait)?;
-    Ok(Box::new(service.recording_subscriber()?))
-}
-
-fn open_taps(node: &Node<Ipc>, prefix: &str, wait: Duration) -> anyhow::Result<Vec<Box<dyn Tap>>> {
-    use efds_recording::channels::SampleKind as K;
-    RECORDED
-        .iter()
-        .map(|channel| {
-            let spec = channel.service;
-            match channel.kind {
-                K::DriverInput => tap::<DriverInput>(node, prefix, spec, wait),
-                K::VehicleMotion => tap::<VehicleMotion>(node, prefix, spec, wait),
-                K::PlatformPose => tap::<PlatformPose>(node, prefix, spec, wait),
-                K::ActuatorCommand => tap::<ActuatorCommand>(node, prefix, spec, wait),
-                K::ApprovedSetpoint => tap::<ApprovedSetpoint>(node, prefix, spec, wait),
-                K::WatchdogStatus => tap::<WatchdogStatus>(node, prefix, spec, wait),
-                K::PlcStatus => tap::<PlcStatus>(node, prefix, spec, wait),
-                K::OperatorCommand => tap::<OperatorCommand>(node, prefix, spec, wait),
-                K::StageHeartbeat => tap::<StageHeartbeat>(node, prefix, spec, wait),
-            }
-        })
-        .collect()
+impl SampleSink for Sink {
+    type Error = Failure;
+    fn put<S: Sample + Serialize>(
+        &mut self,
+        index: usize,
+        publisher: u128,
+        sample: &S,
+    ) -> Result<(), Failure> {
+        Ok(self.0.write(index, publisher, sample)?)
+    }
 }
 
 /// What `--summary` gets.
@@ -127,18 +81,6 @@ struct Outcome<'a> {
     messages: u64,
     missed: u64,
     channels: &'a [ChannelCounts],
-}
-
-/// CLOCK_REALTIME − CLOCK_MONOTONIC now, ns (the wall clock read between two monotonic
-/// reads, against their mean).
-fn realtime_minus_monotonic_ns() -> i64 {
-    let before = monotonic_ns();
-    let wall_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos());
-    let after = monotonic_ns();
-    let mono_ns = (u128::from(before) + u128::from(after)) / 2;
-    i64::try_from(wall_ns as i128 - mono_ns as i128).unwrap_or(0)
 }
 
 fn run() -> anyhow::Result<()> {
@@ -192,7 +134,7 @@ fn record(args: &Args, shutdown: &ShutdownFlag) -> anyhow::Result<(Vec<ChannelCo
     quiet_iceoryx2_logging();
     let prefix = config.pipeline.service_prefix.clone();
     let node = create_node(&format!("recorder-{}", std::process::id()))?;
-    let mut taps = open_taps(&node, &prefix, Duration::from_secs_f64(args.wait_s))
+    let mut taps = open_taps::<Sink>(&node, &prefix, Duration::from_secs_f64(args.wait_s))
         .context("cannot open the pipeline's services")?;
     efds_runtime::apply_placement("recorder", &config.placement.supervisor);
     let file = std::fs::File::create(&args.out)
@@ -208,14 +150,16 @@ fn record(args: &Args, shutdown: &ShutdownFlag) -> anyhow::Result<(Vec<ChannelCo
         realtime_minus_monotonic_ns: realtime_minus_monotonic_ns(),
         t_start_monotonic_ns: monotonic_ns(),
     };
-    let mut recording = Recording::create(BufWriter::with_capacity(1 << 20, file), &info)
-        .context("cannot start the recording")?;
+    let mut sink = Sink(
+        Recording::create(BufWriter::with_capacity(1 << 20, file), &info)
+            .context("cannot start the recording")?,
+    );
     let period = Duration::from_millis(u64::from(config.recording.poll_period_ms));
     let mut failure: Option<String> = None;
     loop {
         let stopping = shutdown.requested();
         for (index, tap) in taps.iter_mut().enumerate() {
-            if let Err(err) = tap.drain(index, &mut recording) {
+            if let Err(err) = tap.drain(index, &mut sink) {
                 // With its causes: the I/O error under the writer's is the one that says
                 // "No space left on device".
                 failure = Some(format!("{:#}", anyhow::Error::from(err)));
@@ -232,6 +176,7 @@ fn record(args: &Args, shutdown: &ShutdownFlag) -> anyhow::Result<(Vec<ChannelCo
         .report_from
         .as_ref()
         .and_then(|p| std::fs::read_to_string(p).ok());
+    let recording = sink.0;
     let counts = recording.counts();
     Ok(
         match (
