@@ -10,7 +10,8 @@
 //!   `replay --from-mcap`;
 //!
 //! The `recorder` binary is the process shell (passive subscribers polled on its own
-//! clock, never a listener on the 1 ms path); `efds-inspect` reads recordings.
+//! clock, never a listener on the 1 ms path); `efds-inspect` (tools/inspect) reads
+//! recordings.
 
 pub mod channels;
 pub mod gaps;

@@ -47,6 +47,16 @@ pub enum ReplayError {
     /// Writing the trace failed.
     #[error("cannot write the trace: {0}")]
     Write(#[from] std::io::Error),
+    /// Recorded samples share no vehicle tick.
+    #[error("no vehicle tick has a vehicle motion, a platform pose and strokes ({vehicle} vehicle motions, {platform} platform poses, {strokes} stroke samples): the series are aligned on header.tick")]
+    NotAligned {
+        /// Vehicle motions given.
+        vehicle: usize,
+        /// Platform poses given.
+        platform: usize,
+        /// Stroke samples given.
+        strokes: usize,
+    },
 }
 
 /// The header line of `trace.csv`.
@@ -122,6 +132,8 @@ pub struct Recording {
     pub platform_roll_pitch_heave: Vec<[f64; 3]>,
     /// Actuator strokes (IK of the MCA output), m.
     pub strokes_m: Vec<[f64; 3]>,
+    /// The strokes' limits, for the plots.
+    pub stroke_limits_m: Option<StrokeLimits>,
     /// Perceived in the vehicle.
     pub vehicle: Vec<Perceived>,
     /// Perceived on the platform.
@@ -130,6 +142,28 @@ pub struct Recording {
     pub at_limit: Vec<[bool; 3]>,
     /// The MCA's limit flags.
     pub mca_flags: Vec<u32>,
+}
+
+/// The limits of the actuator strokes, m.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StrokeLimits {
+    /// The mechanism's stroke range (`[platform] stroke_min_m`, `stroke_max_m`).
+    pub mechanical_m: [f64; 2],
+    /// The range the watchdog approves (the mechanical range less `[watchdog]
+    /// stroke_margin_m` at both ends).
+    pub watchdog_m: [f64; 2],
+}
+
+impl StrokeLimits {
+    /// The limits of `config`.
+    pub fn of(config: &Config) -> Self {
+        let (low, high) = (config.platform.stroke_min_m, config.platform.stroke_max_m);
+        let margin = config.watchdog.stroke_margin_m;
+        Self {
+            mechanical_m: [low, high],
+            watchdog_m: [low + margin, high - margin],
+        }
+    }
 }
 
 /// A replay's summary and, when asked for, its recording.
@@ -183,14 +217,196 @@ enum Driver<'a> {
     },
 }
 
-/// The recorder's running state.
+/// The recorder's running state: one code path for the recorded signals (and the
+/// vestibular model on vehicle and platform) of a replay ([`run`]) and of a recorded run
+/// ([`recording_from_samples`]).
 struct Recorder {
     every: u64,
+    steps: u64,
+    tick_period_s: f64,
+    max_tilt_rad: f64,
+    tilt_rate_limits_rad_s: [f64; 2],
+    heave_limit_m: f64,
     vehicle: Vestibular,
     platform: Vestibular,
     last_heave_rate_m_s: f64,
     last_tilt_rad: [f64; 2],
     recording: Recording,
+}
+
+impl Recorder {
+    /// A recorder of every `every`-th step, with `config`'s tick, MCA limits and stroke
+    /// limits.
+    fn new(config: &Config, options: &ReplayOptions, every: u64) -> Result<Self, ReplayError> {
+        let tick_period_s = config.tick_period_s();
+        let vestibular = || {
+            Vestibular::new(options.vestibular, tick_period_s).map_err(|e| ReplayError::Setup {
+                stage: "vestibular model",
+                message: e.to_string(),
+            })
+        };
+        let every = every.max(1);
+        Ok(Self {
+            every,
+            steps: 0,
+            tick_period_s,
+            max_tilt_rad: config.mca.max_tilt_rad(),
+            tilt_rate_limits_rad_s: [
+                config.mca.tilt_roll_rate_limit_deg_s.to_radians(),
+                config.mca.tilt_pitch_rate_limit_deg_s.to_radians(),
+            ],
+            heave_limit_m: config.mca.heave_limit_m,
+            vehicle: vestibular()?,
+            platform: vestibular()?,
+            last_heave_rate_m_s: 0.0,
+            last_tilt_rad: [0.0; 2],
+            recording: Recording {
+                step_s: tick_period_s * every as f64,
+                algorithm: Some(config.mca.algorithm),
+                vestibular: options.vestibular,
+                stroke_limits_m: Some(StrokeLimits::of(config)),
+                ..Recording::default()
+            },
+        })
+    }
+
+    /// One tick: the vehicle's motion and angles, the platform's pose (the MCA's output)
+    /// and the strokes; recorded at `t_s` every `every`-th call.
+    fn step(
+        &mut self,
+        t_s: f64,
+        motion: &VehicleMotion,
+        vehicle_angles: [f64; 2],
+        pose: &PlatformPose,
+        strokes_m: [f64; 3],
+    ) {
+        let dt = self.tick_period_s;
+        let p = &pose.pose;
+        let heave_acceleration_m_s2 = (pose.rate.heave_m_s - self.last_heave_rate_m_s) / dt;
+        self.last_heave_rate_m_s = pose.rate.heave_m_s;
+        let perceived_vehicle = self.vehicle.step(
+            motion.angular_velocity_rad_s,
+            motion.specific_force_head_m_s2,
+        );
+        let perceived_platform = self.platform.step(
+            platform_angular_velocity(p.roll_rad, pose.rate.roll_rad_s, pose.rate.pitch_rad_s),
+            platform_specific_force(p.roll_rad, p.pitch_rad, heave_acceleration_m_s2),
+        );
+        let mut rate_limited = [false; 2];
+        for axis in 0..2 {
+            let tilt_rate_rad_s =
+                (pose.tilt_coordination_rad[axis] - self.last_tilt_rad[axis]) / dt;
+            rate_limited[axis] =
+                tilt_rate_rad_s.abs() >= self.tilt_rate_limits_rad_s[axis] * (1.0 - 1e-6);
+        }
+        self.last_tilt_rad = pose.tilt_coordination_rad;
+        self.steps += 1;
+        if !self.steps.is_multiple_of(self.every) {
+            return;
+        }
+        let max_tilt_rad = self.max_tilt_rad;
+        let capped = |angle_rad: f64| angle_rad.abs() >= max_tilt_rad * (1.0 - 1e-9);
+        let r = &mut self.recording;
+        r.t_s.push(t_s);
+        r.vehicle_roll_pitch_rad.push(vehicle_angles);
+        r.platform_roll_pitch_heave
+            .push([p.roll_rad, p.pitch_rad, p.heave_m]);
+        r.strokes_m.push(strokes_m);
+        r.vehicle.push(perceived_vehicle);
+        r.platform.push(perceived_platform);
+        r.at_limit.push([
+            capped(p.roll_rad) || rate_limited[0],
+            capped(p.pitch_rad) || rate_limited[1],
+            p.heave_m.abs() >= self.heave_limit_m * (1.0 - 1e-9),
+        ]);
+        r.mca_flags.push(pose.limit_flags);
+    }
+}
+
+/// The samples of a recorded run (an MCAP recording's `vehicle_motion`, `platform_pose`
+/// and `actuator_command` or `approved_setpoint` channels), in publish order.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedSamples<'a> {
+    /// The vehicle's motion.
+    pub vehicle: &'a [VehicleMotion],
+    /// The platform's pose (the MCA's output).
+    pub platform: &'a [PlatformPose],
+    /// Strokes of actuators 1..3 with the vehicle tick (`header.tick`) they answer, m.
+    pub strokes: &'a [(u64, [f64; 3])],
+}
+
+/// A [`Recording`] made from recorded samples, with how they aligned.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AlignedRecording {
+    /// The recording (time = the vehicle sample's `t_s`).
+    pub recording: Recording,
+    /// The vehicle tick of each recorded entry.
+    pub ticks: Vec<u64>,
+    /// Vehicle ticks left out because no platform pose or no strokes had that tick.
+    pub unmatched_ticks: usize,
+    /// Vehicle samples left out because their tick was not after the previous one (a
+    /// repeat, or a restarted vehicle).
+    pub out_of_order_ticks: usize,
+}
+
+/// The recorded signals of a recorded run, as [`run`] records them for a replay: the
+/// series are aligned on the vehicle tick (`header.tick`; a tick is kept when a vehicle
+/// motion, a platform pose and strokes carry it), the vehicle's roll and pitch are the
+/// recorded `roll_rad`/`pitch_rad`, and the vestibular model runs on the vehicle's motion
+/// and on the recorded platform pose with [`Recorder`], the code [`run`] uses. `config`
+/// gives the tick, the MCA's limits and the stroke limits (the recording's config).
+pub fn recording_from_samples(
+    config: &Config,
+    samples: &RecordedSamples<'_>,
+    options: &ReplayOptions,
+) -> Result<AlignedRecording, ReplayError> {
+    use std::collections::HashMap;
+    let mut poses: HashMap<u64, &PlatformPose> = HashMap::with_capacity(samples.platform.len());
+    for pose in samples.platform {
+        poses.entry(pose.header.tick).or_insert(pose);
+    }
+    let mut strokes: HashMap<u64, [f64; 3]> = HashMap::with_capacity(samples.strokes.len());
+    for (tick, s) in samples.strokes {
+        strokes.entry(*tick).or_insert(*s);
+    }
+    let mut aligned = AlignedRecording::default();
+    let mut matched: Vec<(&VehicleMotion, &PlatformPose, [f64; 3])> = Vec::new();
+    let mut last_tick: Option<u64> = None;
+    for motion in samples.vehicle {
+        let tick = motion.header.tick;
+        if last_tick.is_some_and(|last| tick <= last) {
+            aligned.out_of_order_ticks += 1;
+            continue;
+        }
+        last_tick = Some(tick);
+        match (poses.get(&tick), strokes.get(&tick)) {
+            (Some(pose), Some(s)) => matched.push((motion, pose, *s)),
+            _ => aligned.unmatched_ticks += 1,
+        }
+    }
+    if matched.is_empty() {
+        return Err(ReplayError::NotAligned {
+            vehicle: samples.vehicle.len(),
+            platform: samples.platform.len(),
+            strokes: samples.strokes.len(),
+        });
+    }
+    let every = (matched.len() as u64).div_ceil(options.max_recorded_samples.max(1) as u64);
+    let mut recorder = Recorder::new(config, options, every)?;
+    for (motion, pose, s) in matched {
+        if recorder.steps % recorder.every == recorder.every - 1 {
+            aligned.ticks.push(motion.header.tick);
+        }
+        recorder.step(
+            motion.t_s,
+            motion,
+            [motion.roll_rad, motion.pitch_rad],
+            pose,
+            s,
+        );
+    }
+    aligned.recording = recorder.recording;
+    Ok(aligned)
 }
 
 /// Run `duration_s` of simulated time from `source`, writing the trace to `out`, and
@@ -240,26 +456,8 @@ pub fn run(
     writeln!(out, "{TRACE_HEADER}")?;
     let ticks = (duration_s / tick_period_s).round() as u64;
     let mut recorder = if options.record {
-        let vestibular = |_| {
-            Vestibular::new(options.vestibular, tick_period_s)
-                .map_err(|e| setup("vestibular model")(&e))
-        };
-        let every = ticks
-            .div_ceil(options.max_recorded_samples.max(1) as u64)
-            .max(1);
-        Some(Recorder {
-            every,
-            vehicle: vestibular(())?,
-            platform: vestibular(())?,
-            last_heave_rate_m_s: 0.0,
-            last_tilt_rad: [0.0; 2],
-            recording: Recording {
-                step_s: tick_period_s * every as f64,
-                algorithm: Some(config.mca.algorithm),
-                vestibular: options.vestibular,
-                ..Recording::default()
-            },
-        })
+        let every = ticks.div_ceil(options.max_recorded_samples.max(1) as u64);
+        Some(Recorder::new(config, options, every)?)
     } else {
         None
     };
@@ -267,11 +465,6 @@ pub fn run(
         stroke_range_m: (f64::INFINITY, f64::NEG_INFINITY),
         ..ReplaySummary::default()
     };
-    let max_tilt_rad = config.mca.max_tilt_rad();
-    let tilt_rate_limits_rad_s = [
-        config.mca.tilt_roll_rate_limit_deg_s.to_radians(),
-        config.mca.tilt_pitch_rate_limit_deg_s.to_radians(),
-    ];
     let mut operator = Some(OperatorCommandKind::Start);
     for tick in 1..=ticks {
         let t_origin_ns = tick * period_ns;
@@ -321,47 +514,17 @@ pub fn run(
         let output = watchdog.step(t_origin_ns, operator.take(), Some(&command), None);
 
         if let Some(rec) = &mut recorder {
-            let p = &pose.pose;
-            let heave_acceleration_m_s2 =
-                (pose.rate.heave_m_s - rec.last_heave_rate_m_s) / tick_period_s;
-            rec.last_heave_rate_m_s = pose.rate.heave_m_s;
-            let perceived_vehicle = rec.vehicle.step(
-                motion.angular_velocity_rad_s,
-                motion.specific_force_head_m_s2,
-            );
-            let perceived_platform = rec.platform.step(
-                platform_angular_velocity(p.roll_rad, pose.rate.roll_rad_s, pose.rate.pitch_rad_s),
-                platform_specific_force(p.roll_rad, p.pitch_rad, heave_acceleration_m_s2),
-            );
-            let mut rate_limited = [false; 2];
-            for axis in 0..2 {
-                let tilt_rate_rad_s =
-                    (pose.tilt_coordination_rad[axis] - rec.last_tilt_rad[axis]) / tick_period_s;
-                rate_limited[axis] =
-                    tilt_rate_rad_s.abs() >= tilt_rate_limits_rad_s[axis] * (1.0 - 1e-6);
-            }
-            rec.last_tilt_rad = pose.tilt_coordination_rad;
-            let capped = |angle_rad: f64| angle_rad.abs() >= max_tilt_rad * (1.0 - 1e-9);
-            if tick % rec.every == 0 {
-                let r = &mut rec.recording;
-                r.t_s.push(t_s);
-                r.vehicle_roll_pitch_rad.push(vehicle_angles);
-                r.platform_roll_pitch_heave
-                    .push([p.roll_rad, p.pitch_rad, p.heave_m]);
-                r.strokes_m.push([
+            rec.step(
+                t_s,
+                &motion,
+                vehicle_angles,
+                &pose,
+                [
                     command.stroke_m[0],
                     command.stroke_m[1],
                     command.stroke_m[2],
-                ]);
-                r.vehicle.push(perceived_vehicle);
-                r.platform.push(perceived_platform);
-                r.at_limit.push([
-                    capped(p.roll_rad) || rate_limited[0],
-                    capped(p.pitch_rad) || rate_limited[1],
-                    p.heave_m.abs() >= config.mca.heave_limit_m * (1.0 - 1e-9),
-                ]);
-                r.mca_flags.push(pose.limit_flags);
-            }
+                ],
+            );
         }
 
         let setpoint = &output.setpoint;

@@ -1,5 +1,6 @@
 //! `replay`: the EFDS cores in one thread with simulated time, for a scripted manoeuvre, a
-//! recorded driver input or recorded vehicle motion, as fast as the machine allows.
+//! recorded driver input or recorded vehicle motion (a CSV, or the `vehicle_motion` of an
+//! MCAP recording), as fast as the machine allows.
 //! Writes `DIR/trace.csv`, `DIR/metrics.json` (cue quality) and the PNG plots.
 
 use std::io::BufWriter;
@@ -12,8 +13,10 @@ use efds_config::input::{InputSourceKind, Scenario};
 use efds_config::mca::McaAlgorithm;
 use efds_config::Config;
 use efds_mca::vestibular::VestibularModel;
+use efds_recording::read::RecordingFile;
 use efds_replay::motion::MotionTrack;
 use efds_replay::{MotionSource, ReplayOptions};
+use shared_types::VehicleMotion;
 
 /// Replay a manoeuvre or a recorded driver input through the EFDS cores offline.
 #[derive(Debug, Parser)]
@@ -24,23 +27,30 @@ struct Args {
     config: Option<PathBuf>,
     /// A scripted manoeuvre by name: double-lane-change, braking, steady-state-circle,
     /// step-steer or city (`[input] scenario`; the list is efds_config::input::Scenario).
-    #[arg(long, value_name = "NAME", conflicts_with_all = ["driver_csv", "motion"])]
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["driver_csv", "motion", "from_mcap"])]
     scenario: Option<String>,
     /// A recorded driver input (t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,...).
-    #[arg(long, value_name = "FILE", conflicts_with = "motion")]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["motion", "from_mcap"])]
     driver_csv: Option<PathBuf>,
     /// Recorded vehicle motion in place of driver and vehicle model: a CSV with
     /// t_s,f_x_m_s2,f_y_m_s2,f_z_m_s2,roll_rate_rad_s,pitch_rate_rad_s,yaw_rate_rad_s
     /// (any sample rate, resampled to the tick; f_z includes gravity).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "from_mcap")]
     motion: Option<PathBuf>,
+    /// Recorded vehicle motion from an EFDS recording (`supervisor --record FILE.mcap`):
+    /// its `vehicle_motion` samples (time t_s, specific force at the head, body rates),
+    /// re-cued as with --motion. Samples that do not decode (a NaN, recorded as null)
+    /// are left out and counted on stderr; exact repeats are skipped.
+    #[arg(long, value_name = "FILE.mcap")]
+    from_mcap: Option<PathBuf>,
     /// The motion-cueing algorithm, overriding `[mca] algorithm`: mca1 or mca2.
     #[arg(long, value_name = "NAME")]
     mca: Option<String>,
     /// The vestibular model for the cue-quality metrics: meiry, reid-nahon or zacharias.
     #[arg(long, value_name = "NAME", default_value = "meiry")]
     vestibular: String,
-    /// Simulated time to run, s (with --motion: the recording's length when left out).
+    /// Simulated time to run, s (with --motion or --from-mcap: the recording's length when
+    /// left out).
     #[arg(long, value_name = "SECS")]
     duration: Option<f64>,
     /// Output directory (created if missing); the trace goes to DIR/trace.csv.
@@ -62,12 +72,15 @@ fn run() -> anyhow::Result<()> {
                 .with_context(|| format!("cannot read the motion CSV {}", path.display()))?;
             Some(MotionTrack::parse(&text).with_context(|| format!("in {}", path.display()))?)
         }
-        None => None,
+        None => match &args.from_mcap {
+            Some(path) => Some(track_from_mcap(path)?),
+            None => None,
+        },
     };
     let duration = match (args.duration, &track) {
         (Some(d), _) => d,
         (None, Some(track)) => track.duration_s(),
-        (None, None) => bail!("--duration SECS is required (except with --motion)"),
+        (None, None) => bail!("--duration SECS is required (except with --motion or --from-mcap)"),
     };
     if !(duration.is_finite() && duration > 0.0 && duration <= 86_400.0) {
         bail!("--duration {duration}: expected seconds from more than 0 to 86400");
@@ -172,6 +185,45 @@ fn run() -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The topic `--from-mcap` reads.
+const VEHICLE_MOTION_TOPIC: &str = "/vehicle_motion";
+
+/// The recorded vehicle motion of an MCAP recording as a track; undecodable samples and
+/// skipped repeats are reported on stderr.
+fn track_from_mcap(path: &std::path::Path) -> anyhow::Result<MotionTrack> {
+    let file = RecordingFile::open(path)?;
+    let (samples, undecodable) = file.samples::<VehicleMotion>(VEHICLE_MOTION_TOPIC)?;
+    if undecodable > 0 {
+        eprintln!(
+            "replay: warning: {}: {undecodable} of {} {VEHICLE_MOTION_TOPIC} samples did not decode (a NaN or infinity, recorded as null) and are left out",
+            path.display(),
+            undecodable + samples.len()
+        );
+    }
+    let made = MotionTrack::from_vehicle_motion(&samples).with_context(|| {
+        format!(
+            "{}, topic {VEHICLE_MOTION_TOPIC} ({} decoded samples): needs at least 2 samples with increasing t_s",
+            path.display(),
+            samples.len()
+        )
+    })?;
+    if made.duplicates_skipped > 0 {
+        eprintln!(
+            "replay: {}: {} repeated {VEHICLE_MOTION_TOPIC} samples (same t_s and values) skipped",
+            path.display(),
+            made.duplicates_skipped
+        );
+    }
+    eprintln!(
+        "replay: {}: {} {VEHICLE_MOTION_TOPIC} samples, t_s {:.3}..{:.3} s",
+        path.display(),
+        samples.len() - made.duplicates_skipped,
+        made.track.start_s(),
+        made.track.start_s() + made.track.duration_s()
+    );
+    Ok(made.track)
 }
 
 fn show(value: Option<f64>) -> String {

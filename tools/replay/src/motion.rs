@@ -1,6 +1,8 @@
 //! Recorded vehicle motion for `replay --motion FILE.csv`: a CSV with the columns
 //! [`MOTION_COLUMNS`] (any order; other columns ignored; `#` comments and blank lines
-//! skipped), any sample rate, resampled to the tick by linear interpolation.
+//! skipped), any sample rate, resampled to the tick by linear interpolation; and for
+//! `replay --from-mcap FILE.mcap`: the recorded `VehicleMotion` samples
+//! ([`MotionTrack::from_samples`], [`MotionTrack::from_vehicle_motion`]).
 //!
 //! `f_z_m_s2` is the specific force including gravity (+9.81 m/s² standing still,
 //! docs/models.md §0); rates are body rates p, q, r.
@@ -76,6 +78,47 @@ pub enum MotionCsvError {
         /// Rows found.
         rows: usize,
     },
+}
+
+/// Why recorded motion samples were refused: the sample (0-based, in the order given)
+/// it concerns.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotionSamplesError {
+    /// A time or value is NaN or infinite.
+    #[error("motion sample {index} (t_s = {t_s}): {field} is not a finite number")]
+    NotFinite {
+        /// The sample.
+        index: usize,
+        /// Its time, s.
+        t_s: f64,
+        /// Which value.
+        field: &'static str,
+    },
+    /// Time does not increase (and the sample is not an exact repeat of the previous one).
+    #[error("motion sample {index}: t_s = {t_s} s is not after the previous sample's {previous_s} s (time must increase; only exact repeats of a sample are skipped)")]
+    TimeNotIncreasing {
+        /// The sample.
+        index: usize,
+        /// Its time, s.
+        t_s: f64,
+        /// The previous kept sample's time, s.
+        previous_s: f64,
+    },
+    /// Fewer than two distinct samples.
+    #[error("{samples} distinct motion samples: at least 2 are needed")]
+    TooShort {
+        /// Distinct samples found.
+        samples: usize,
+    },
+}
+
+/// A [`MotionTrack`] made from samples, and how many exact repeats were skipped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledTrack {
+    /// The track.
+    pub track: MotionTrack,
+    /// Samples identical (time and every value) to the one before, skipped.
+    pub duplicates_skipped: usize,
 }
 
 /// A recorded vehicle motion: times and (f_x, f_y, f_z, p, q, r) per row.
@@ -156,6 +199,81 @@ impl MotionTrack {
             return Err(MotionCsvError::TooShort { rows: rows.len() });
         }
         Ok(Self { t_s, rows })
+    }
+
+    /// A track from samples `(t_s, [f_x, f_y, f_z, p, q, r])` in time order. A sample
+    /// identical in time and every value to the previous one (the same sample recorded
+    /// twice) is skipped and counted; any other time that does not increase is refused,
+    /// as are non-finite values and fewer than two distinct samples.
+    pub fn from_samples(samples: &[(f64, [f64; 6])]) -> Result<SampledTrack, MotionSamplesError> {
+        const FIELDS: [&str; 6] = [
+            "f_x_m_s2",
+            "f_y_m_s2",
+            "f_z_m_s2",
+            "roll_rate_rad_s",
+            "pitch_rate_rad_s",
+            "yaw_rate_rad_s",
+        ];
+        let mut t_s: Vec<f64> = Vec::with_capacity(samples.len());
+        let mut rows: Vec<[f64; 6]> = Vec::with_capacity(samples.len());
+        let mut duplicates_skipped = 0;
+        for (index, &(t, row)) in samples.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(MotionSamplesError::NotFinite {
+                    index,
+                    t_s: t,
+                    field: "t_s",
+                });
+            }
+            if let Some(i) = row.iter().position(|v| !v.is_finite()) {
+                return Err(MotionSamplesError::NotFinite {
+                    index,
+                    t_s: t,
+                    field: FIELDS[i],
+                });
+            }
+            if let (Some(&previous_s), Some(previous_row)) = (t_s.last(), rows.last()) {
+                if t == previous_s && row == *previous_row {
+                    duplicates_skipped += 1;
+                    continue;
+                }
+                if t <= previous_s {
+                    return Err(MotionSamplesError::TimeNotIncreasing {
+                        index,
+                        t_s: t,
+                        previous_s,
+                    });
+                }
+            }
+            t_s.push(t);
+            rows.push(row);
+        }
+        if rows.len() < 2 {
+            return Err(MotionSamplesError::TooShort {
+                samples: rows.len(),
+            });
+        }
+        Ok(SampledTrack {
+            track: Self { t_s, rows },
+            duplicates_skipped,
+        })
+    }
+
+    /// A track from recorded vehicle motion (`replay --from-mcap`): time = the sample's
+    /// `t_s`, rows = `specific_force_head_m_s2` and `angular_velocity_rad_s`; see
+    /// [`Self::from_samples`].
+    pub fn from_vehicle_motion(
+        samples: &[VehicleMotion],
+    ) -> Result<SampledTrack, MotionSamplesError> {
+        let rows: Vec<(f64, [f64; 6])> = samples
+            .iter()
+            .map(|m| {
+                let [f_x, f_y, f_z] = m.specific_force_head_m_s2;
+                let [p, q, r] = m.angular_velocity_rad_s;
+                (m.t_s, [f_x, f_y, f_z, p, q, r])
+            })
+            .collect();
+        Self::from_samples(&rows)
     }
 
     /// The first sample's time, s.
@@ -263,5 +381,61 @@ mod tests {
             Err(MotionCsvError::TooShort { rows: 1 })
         );
         assert_eq!(MotionTrack::parse("\n# only\n"), Err(MotionCsvError::Empty));
+    }
+
+    #[test]
+    fn samples_keep_their_times_skip_exact_repeats_and_refuse_going_back() {
+        let row = |f_x: f64| [f_x, 0.0, 9.81, 0.0, 0.01, 0.0];
+        let samples = [
+            (2.0, row(0.0)),
+            (2.5, row(-1.0)),
+            (2.5, row(-1.0)), // the same sample twice: skipped
+            (3.0, row(-3.0)),
+        ];
+        let made = MotionTrack::from_samples(&samples).unwrap();
+        assert_eq!(made.duplicates_skipped, 1);
+        let track = made.track;
+        assert_eq!(track.start_s(), 2.0);
+        assert_eq!(track.duration_s(), 1.0);
+        // t = 2.75: halfway −1 → −3
+        assert!((track.sample(2.75)[0] + 2.0).abs() < 1e-12);
+        assert_eq!(track.sample(2.5), row(-1.0));
+        // A different sample at the same time is refused, naming it.
+        let clash = [(0.0, row(0.0)), (1.0, row(1.0)), (1.0, row(2.0))];
+        assert_eq!(
+            MotionTrack::from_samples(&clash),
+            Err(MotionSamplesError::TimeNotIncreasing {
+                index: 2,
+                t_s: 1.0,
+                previous_s: 1.0
+            })
+        );
+        let back = [(0.0, row(0.0)), (1.0, row(1.0)), (0.5, row(1.0))];
+        let err = MotionTrack::from_samples(&back).unwrap_err().to_string();
+        assert!(err.contains("sample 2") && err.contains("0.5"), "{err}");
+        let nan = [(0.0, row(0.0)), (1.0, [0.0, f64::NAN, 9.81, 0.0, 0.0, 0.0])];
+        let err = MotionTrack::from_samples(&nan).unwrap_err().to_string();
+        assert!(
+            err.contains("f_y_m_s2") && err.contains("sample 1"),
+            "{err}"
+        );
+        assert_eq!(
+            MotionTrack::from_samples(&[(0.0, row(0.0)), (0.0, row(0.0))]),
+            Err(MotionSamplesError::TooShort { samples: 1 })
+        );
+        // From VehicleMotion: t_s, specific force at the head and body rates.
+        let motions: Vec<VehicleMotion> = (0..3)
+            .map(|k| VehicleMotion {
+                t_s: 10.0 + f64::from(k) * 0.001,
+                specific_force_head_m_s2: [-3.0, 0.5, 9.81],
+                angular_velocity_rad_s: [0.1, 0.2, f64::from(k)],
+                speed_m_s: 20.0,
+                ..VehicleMotion::default()
+            })
+            .collect();
+        let track = MotionTrack::from_vehicle_motion(&motions).unwrap().track;
+        assert_eq!(track.start_s(), 10.0);
+        assert_eq!(track.sample(11.0), [-3.0, 0.5, 9.81, 0.1, 0.2, 2.0]);
+        assert!((track.duration_s() - 0.002).abs() < 1e-12);
     }
 }

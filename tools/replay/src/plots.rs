@@ -37,7 +37,8 @@ pub enum PlotError {
     },
 }
 
-fn register_font() -> bool {
+/// Register the plot font once; false when none of [`FONT_PATHS`] loads.
+pub fn register_font() -> bool {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     *REGISTERED.get_or_init(|| {
         FONT_PATHS.iter().any(|path| {
@@ -54,6 +55,8 @@ struct Panel<'a> {
     title: &'a str,
     y_label: &'a str,
     series: Vec<(&'a str, Vec<f64>)>,
+    /// Horizontal lines (a name and a value), drawn thin, one colour per name.
+    limits: Vec<(&'a str, f64)>,
 }
 
 const COLOURS: [RGBColor; 3] = [
@@ -80,6 +83,7 @@ fn draw(path: &Path, t_s: &[f64], panels: &[Panel<'_>]) -> Result<(), PlotError>
             .series
             .iter()
             .flat_map(|(_, v)| v.iter())
+            .chain(panel.limits.iter().map(|(_, v)| v))
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
                 (lo.min(*v), hi.max(*v))
             });
@@ -111,6 +115,30 @@ fn draw(path: &Path, t_s: &[f64], panels: &[Panel<'_>]) -> Result<(), PlotError>
                 .label(*name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
         }
+        // Black for the first limit's name, then grey, orange, ...
+        const LIMIT_COLOURS: [RGBColor; 3] = [
+            RGBColor(0, 0, 0),
+            RGBColor(150, 150, 150),
+            RGBColor(255, 127, 14),
+        ];
+        let mut named: Vec<&str> = Vec::new();
+        for (name, value) in &panel.limits {
+            let index = named.iter().position(|n| n == name);
+            let colour = LIMIT_COLOURS[index.unwrap_or(named.len()) % LIMIT_COLOURS.len()];
+            let series = chart
+                .draw_series(LineSeries::new(
+                    [(t0, *value), (t1.max(t0 + 1e-9), *value)],
+                    colour.stroke_width(1),
+                ))
+                .map_err(|e| fail(&e))?;
+            // One legend entry per name (a lower and an upper limit share it).
+            if index.is_none() {
+                named.push(name);
+                series
+                    .label(*name)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+            }
+        }
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))
@@ -128,7 +156,8 @@ fn thin<T: Copy>(values: &[T]) -> Vec<T> {
     values.iter().step_by(every).copied().collect()
 }
 
-/// Write `roll_pitch.png`, `perceived.png` and `strokes.png` into `dir`; returns their paths.
+/// Write `roll_pitch.png`, `perceived.png` and `strokes.png` (with the stroke limits,
+/// when the recording has them) into `dir`; returns their paths.
 pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     if recording.t_s.is_empty() {
         return Err(PlotError::Empty);
@@ -156,6 +185,7 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
                     ("vehicle", vehicle.iter().map(|v| deg(v[0])).collect()),
                     ("platform", platform.iter().map(|p| deg(p[0])).collect()),
                 ],
+                limits: Vec::new(),
             },
             Panel {
                 title: "Pitch: vehicle vs platform",
@@ -164,6 +194,7 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
                     ("vehicle", vehicle.iter().map(|v| deg(v[1])).collect()),
                     ("platform", platform.iter().map(|p| deg(p[1])).collect()),
                 ],
+                limits: Vec::new(),
             },
         ],
     )?;
@@ -183,26 +214,31 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
                 title: "Perceived roll rate",
                 y_label: "[deg/s]",
                 series: pair(&|p| deg(p.angular_velocity_rad_s[0])),
+                limits: Vec::new(),
             },
             Panel {
                 title: "Perceived pitch rate",
                 y_label: "[deg/s]",
                 series: pair(&|p| deg(p.angular_velocity_rad_s[1])),
+                limits: Vec::new(),
             },
             Panel {
                 title: "Perceived vertical specific force - g",
                 y_label: "[m/s2]",
                 series: pair(&|p| p.specific_force_m_s2[2]),
+                limits: Vec::new(),
             },
             Panel {
                 title: "Perceived longitudinal specific force",
                 y_label: "[m/s2]",
                 series: pair(&|p| p.specific_force_m_s2[0]),
+                limits: Vec::new(),
             },
             Panel {
                 title: "Perceived lateral specific force",
                 y_label: "[m/s2]",
                 series: pair(&|p| p.specific_force_m_s2[1]),
+                limits: Vec::new(),
             },
         ],
     )?;
@@ -212,7 +248,11 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
         &strokes_path,
         &t_s,
         &[Panel {
-            title: "Actuator strokes",
+            title: if recording.stroke_limits_m.is_some() {
+                "Actuator strokes with their limits"
+            } else {
+                "Actuator strokes"
+            },
             y_label: "stroke [mm]",
             series: (0..3)
                 .map(|i| {
@@ -222,6 +262,17 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
                     )
                 })
                 .collect(),
+            limits: recording
+                .stroke_limits_m
+                .map(|l| {
+                    vec![
+                        ("mechanical limits", l.mechanical_m[0] * 1000.0),
+                        ("mechanical limits", l.mechanical_m[1] * 1000.0),
+                        ("watchdog limits", l.watchdog_m[0] * 1000.0),
+                        ("watchdog limits", l.watchdog_m[1] * 1000.0),
+                    ]
+                })
+                .unwrap_or_default(),
         }],
     )?;
     Ok(vec![roll_pitch, perceived, strokes_path])
