@@ -182,11 +182,11 @@ fn a_recorded_braking_gives_the_same_cue_as_its_csv() {
         assert!(from_mcap.status.success(), "{stderr}");
         // 501 samples + the repeat + the NaN one = 503 were recorded.
         assert!(
-            stderr.contains("1 of 503 vehicle_motion samples did not decode"),
+            stderr.contains("1 of 503 /vehicle_motion samples did not decode"),
             "{stderr}"
         );
         assert!(
-            stderr.contains("1 repeated vehicle_motion samples"),
+            stderr.contains("1 repeated /vehicle_motion samples"),
             "{stderr}"
         );
         let from_csv = replay(&[
@@ -261,7 +261,7 @@ fn bad_recordings_are_refused_naming_file_and_topic() {
     write_mcap(&external, "vehicle_motion_external", &braking(), None, None);
     let err = run(&external);
     assert!(
-        err.contains("external.mcap") && err.contains("no messages on vehicle_motion"),
+        err.contains("external.mcap") && err.contains("no messages on /vehicle_motion"),
         "{err}"
     );
     let short = dir.join("short.mcap");
