@@ -84,3 +84,66 @@ mod tests {
         assert!(decimator.admit(7, 5));
     }
 }
+
+/// docs/foxglove-layout.json names only topics and fields that exist.
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod layout_tests {
+    use efds_recording::channels::by_topic;
+    use serde_json::Value;
+
+    /// Every message path of a layout (`"value"` of every panel's paths).
+    fn paths(value: &Value, out: &mut Vec<String>) {
+        match value {
+            Value::Object(map) => {
+                if let Some(Value::String(path)) = map.get("value") {
+                    out.push(path.clone());
+                }
+                map.values().for_each(|v| paths(v, out));
+            }
+            Value::Array(items) => items.iter().for_each(|v| paths(v, out)),
+            _ => {}
+        }
+    }
+
+    /// Follow `field.sub[2]` through a JSON schema; the leaf's schema.
+    fn resolve<'a>(schema: &'a Value, path: &str) -> Option<&'a Value> {
+        let mut node = schema;
+        for part in path.split('.') {
+            let (name, index) = match part.split_once('[') {
+                Some((name, rest)) => (name, Some(rest.trim_end_matches(']').parse::<u64>().ok()?)),
+                None => (part, None),
+            };
+            node = node.get("properties")?.get(name)?;
+            if let Some(i) = index {
+                if i >= node.get("maxItems")?.as_u64()? {
+                    return None;
+                }
+                node = node.get("items")?;
+            }
+        }
+        Some(node)
+    }
+
+    #[test]
+    fn every_plotted_path_is_a_numeric_field_of_a_recorded_channel() {
+        let text = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../docs/foxglove-layout.json"),
+        )
+        .unwrap();
+        let layout: Value = serde_json::from_str(&text).unwrap();
+        let mut found = Vec::new();
+        paths(&layout["configById"], &mut found);
+        assert!(found.len() >= 15, "{found:?}");
+        for path in found {
+            let path = path.trim_end_matches(".@degrees");
+            let (topic, field) = path[1..].split_once('.').unwrap();
+            let channel = by_topic(topic).unwrap_or_else(|| panic!("{path}: no such topic"));
+            let schema: Value = serde_json::from_str(&channel.kind.json_schema()).unwrap();
+            let leaf = resolve(&schema, field).unwrap_or_else(|| panic!("{path}: no such field"));
+            let kind = leaf["type"].as_str().unwrap_or("");
+            assert!(kind == "number" || kind == "integer", "{path}: {leaf}");
+        }
+    }
+}
