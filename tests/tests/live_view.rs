@@ -102,10 +102,10 @@ fn a_foxglove_client_sees_every_channel_with_its_schema_at_the_configured_rate()
     }
     // One publisher each: the decimation holds the rate on the samples' publish times.
     for topic in [
-        "vehicle_motion",
-        "platform_pose",
-        "approved_setpoint",
-        "watchdog_status",
+        "/vehicle_motion",
+        "/platform_pose",
+        "/approved_setpoint",
+        "/watchdog_status",
     ] {
         let received = &view["received"][topic];
         let rate = received["rate_hz"].as_f64().unwrap_or(f64::INFINITY);

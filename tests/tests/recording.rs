@@ -108,11 +108,12 @@ fn a_recorded_run_opens_in_the_independent_mcap_reader_with_every_channel() {
         .filter_map(|c| c["topic"].as_str())
         .collect();
     let services: Vec<&str> = shared_types::ALL_SERVICES.iter().map(|s| s.name).collect();
-    assert_eq!(names, services, "one channel per service");
-    let count = |topic: &str| {
+    let topics: Vec<String> = services.iter().map(|s| format!("/{s}")).collect();
+    assert_eq!(names, topics, "one channel per service, topic /<service>");
+    let count = |service: &str| {
         channels
             .iter()
-            .find(|c| c["topic"] == topic)
+            .find(|c| c["topic"] == format!("/{service}"))
             .and_then(|c| c["messages"].as_u64())
             .unwrap_or(0)
     };
@@ -174,7 +175,7 @@ fn a_recorded_run_opens_in_the_independent_mcap_reader_with_every_channel() {
         assert_eq!(view["mismatches"], serde_json::json!([]));
         assert_eq!(view["decoded"], summary["messages"]);
         assert_eq!(
-            view["channels"]["vehicle_motion"]["schema"],
+            view["channels"]["/vehicle_motion"]["schema"],
             "efds::VehicleMotion.v2"
         );
     }
