@@ -79,7 +79,11 @@ fn killing_the_supervisor_mid_drive_parks_then_every_stage_leaves() {
     );
     let config = load_config(&rig.config);
     let (plc_sim, plc_report) = start_plc_sim(&rig);
+    // A failing assertion must not leave plc-sim, or the supervisor and its stages driving,
+    // behind (the guards act only while the test unwinds).
+    let plc_sim_guard = ContinueAndKillOnPanic(plc_sim.id());
     let supervisor = rig.spawn_supervisor(&["--quiet"]);
+    let supervisor_guard = ContinueAndKillOnPanic(supervisor.id());
     let mut pids = Vec::new();
     for stage in STAGES {
         let pid = child_pid(supervisor.id(), stage, Duration::from_secs(20))
@@ -104,7 +108,8 @@ fn killing_the_supervisor_mid_drive_parks_then_every_stage_leaves() {
         gone_after.push(format!("{stage} {:.2} s", killed.elapsed().as_secs_f64()));
     }
     eprintln!("[{:.1} s] every stage gone", killed.elapsed().as_secs_f64());
-    // Reap the supervisor (the test is its parent).
+    // Reap the supervisor (the test is its parent); its pid is free for reuse after this.
+    drop(supervisor_guard);
     let output = supervisor.wait_with_output().expect("supervisor reaped");
     let stderr = String::from_utf8_lossy(&output.stderr).to_string();
     eprintln!("stages gone after: {}", gone_after.join(", "));
@@ -128,6 +133,7 @@ fn killing_the_supervisor_mid_drive_parks_then_every_stage_leaves() {
         "[{:.1} s] the next supervisor ran",
         killed.elapsed().as_secs_f64()
     );
+    drop(plc_sim_guard);
     let plc = stop_plc_sim(plc_sim, &plc_report);
     let report = json!({ "plc": plc });
     let parking = assert_plc_parked_safely(&config, &report, "park-command");
