@@ -5,6 +5,8 @@
 //! - [`placement`]: pinning (core_affinity), SCHED_FIFO priority (thread-priority) and
 //!   memory locking, each with a one-line warning and a fallback when the OS refuses;
 //! - [`signals`]: SIGINT/SIGTERM as a flag the loop checks;
+//! - [`futex_event`]: the iceoryx2 service type of every port, whose event wakes a stage
+//!   through a futex in shared memory;
 //! - [`ports`]: iceoryx2 node and port creation with the QoS of
 //!   [`shared_types::ServiceSpec`], publishers that stamp the header and wake the next stage;
 //! - [`stats`]: loop-time and lateness histograms and deadline-miss counters that never
@@ -15,6 +17,7 @@
 
 pub mod cli;
 pub mod clock;
+pub mod futex_event;
 pub mod heartbeat;
 pub mod net;
 pub mod placement;

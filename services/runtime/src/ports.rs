@@ -16,8 +16,9 @@ use shared_types::{Carried, ServiceSpec};
 
 use crate::clock::monotonic_ns;
 
-/// The iceoryx2 service flavour of every EFDS port: inter-process, shared memory.
-pub type Ipc = ipc::Service;
+/// The iceoryx2 service flavour of every EFDS port: inter-process, shared memory, with
+/// the futex event of [`crate::futex_event`] (publish-subscribe is `ipc::Service`'s).
+pub type Ipc = crate::futex_event::Service;
 
 /// A port or node that could not be created or used.
 #[derive(Debug, thiserror::Error)]
@@ -614,37 +615,29 @@ impl<S: Carried> SampleSubscriber<S> {
     /// received. A signal (SIGTERM, SIGINT) interrupting the wait is a normal wake-up: the
     /// loop then sees its stop flag.
     ///
-    /// The wait is a `ppoll` on the listener's socket with a nanosecond timeout, not
-    /// iceoryx2's `Listener::timed_wait`: that one sets `SO_RCVTIMEO`, which the kernel
-    /// counts in jiffies, so a 1 ms timeout took 8–12 ms on this project's VM (HZ = 250)
-    /// and the stages' 1 ms fallback clocks (watchdog, plc-udp) ran 8–12× too slow when
-    /// upstream fell silent.
+    /// The wait is one `FUTEX_WAIT` with a relative `CLOCK_MONOTONIC` timeout
+    /// ([`crate::futex_event`]), honoured at sub-jiffy resolution. (The socket event's
+    /// `Listener::timed_wait` set `SO_RCVTIMEO`, which the kernel counts in jiffies: a 1 ms
+    /// timeout took 8–12 ms on this project's VM, HZ = 250.) A wake-up that brings no
+    /// notification — iceoryx2 marks a notify *notified* after its wake, so a listener that
+    /// preempted the notifier and already took the count finds that mark on its next wait —
+    /// waits again for what is left of the timeout.
     pub fn wait(&self, timeout: Duration) -> Result<u64, PortError> {
-        // SAFETY: the descriptor belongs to the listener, which outlives this call; it is
-        // only polled, never stored or closed.
-        let fd = unsafe { self.listener.file_descriptor().native_handle() };
-        let mut poll_fd = libc::pollfd {
-            fd,
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        let timeout_ts = libc::timespec {
-            tv_sec: timeout.as_secs() as libc::time_t,
-            tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
-        };
-        // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
-        let rc = unsafe { libc::ppoll(&mut poll_fd, 1, &timeout_ts, core::ptr::null()) };
-        if rc < 0 {
-            let error = std::io::Error::last_os_error();
-            if error.kind() != std::io::ErrorKind::Interrupted {
-                return Err(PortError::new("cannot wait on", &self.name, error));
+        let deadline_ns = monotonic_ns().saturating_add(timeout.as_nanos() as u64);
+        let mut remaining = timeout;
+        loop {
+            match self.listener.timed_wait(|_| {}, remaining) {
+                Ok(0) => {}
+                Ok(count) => return Ok(count),
+                Err(ListenerWaitError::InterruptSignal) => return Ok(0),
+                Err(e) => return Err(PortError::new("cannot wait on", &self.name, e)),
             }
-            return Ok(0);
+            let now_ns = monotonic_ns();
+            if now_ns >= deadline_ns {
+                return Ok(0);
+            }
+            remaining = Duration::from_nanos(deadline_ns - now_ns);
         }
-        if rc == 0 {
-            return Ok(0);
-        }
-        self.clear_notifications()
     }
 
     /// Consume pending notifications without blocking.
