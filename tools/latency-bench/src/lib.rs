@@ -17,6 +17,7 @@
 pub mod chain;
 pub mod mode;
 pub mod output;
+pub mod pingpong;
 pub mod pipeline;
 pub mod record;
 pub mod setup;

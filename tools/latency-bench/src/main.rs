@@ -12,7 +12,7 @@ use efds_latency_bench::mode::{ModeResult, EXTRA_MODE_NAMES, MODE_NAMES};
 use efds_latency_bench::setup::{
     binaries_dir, free_udp_port, private_config, Conditions, CpuLoad, DEFAULT_CONFIG_TOML,
 };
-use efds_latency_bench::{output, pipeline, threads, udp_chain};
+use efds_latency_bench::{output, pingpong, pipeline, threads, udp_chain};
 
 /// Measures the EFDS pipeline's latency against the baselines a user would otherwise build.
 #[derive(Debug, Parser)]
@@ -49,7 +49,7 @@ struct Cli {
     /// Skip the payload checks (headers, CRC, sequence, stroke range).
     #[arg(long)]
     no_payload_check: bool,
-    /// The modes to run, comma-separated (default: all four; `iceoryx2_side` adds the
+    /// The modes to run, comma-separated (default: all five; `iceoryx2_side` adds the
     /// pipeline with the recorder and the live view running).
     #[arg(long, value_delimiter = ',', value_name = "MODES")]
     modes: Vec<String>,
@@ -87,6 +87,12 @@ enum Hidden {
         #[arg(long, default_value_t = 0.0)]
         duration: f64,
     },
+    /// The echo of the iceoryx2 ping-pong mode (started by the bench itself).
+    #[command(hide = true)]
+    PingpongEcho {
+        #[arg(long)]
+        config: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -107,6 +113,7 @@ fn main() -> ExitCode {
             result: result.clone(),
             duration_s: *duration,
         }),
+        Some(Hidden::PingpongEcho { config }) => pingpong::run_echo(config),
         None => run(&cli),
     };
     match result {
@@ -220,6 +227,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
                 mode == "iceoryx2_side",
             ),
             "threads_crossbeam" => threads::run_threads_crossbeam(&config, &conditions, duration),
+            "iceoryx2_pingpong" => pingpong::run_iceoryx2_pingpong(
+                &config,
+                &config_path,
+                &out_dir,
+                &conditions,
+                duration,
+            ),
             "udp_loopback" => {
                 udp_chain::run_udp_loopback(&config, &config_path, &out_dir, &conditions, duration)
             }

@@ -15,10 +15,11 @@ use crate::chain::{Trace, STAGES};
 use crate::record::{Measure, Measures, Summary};
 
 /// The modes, in table order.
-pub const MODE_NAMES: [&str; 4] = [
+pub const MODE_NAMES: [&str; 5] = [
     "iceoryx2",
     "threads_crossbeam",
     "udp_loopback",
+    "iceoryx2_pingpong",
     "timer_floor",
 ];
 

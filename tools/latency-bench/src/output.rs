@@ -115,6 +115,10 @@ pub fn json_document(
                 "end_to_end_us": summary_json(&result.summary(Measure::EndToEnd)),
                 "end_to_end_received_us": summary_json(&result.summary(Measure::EndToEndReceived)),
                 "hops_us": hops,
+                "pingpong_us": {
+                    "ping_hop": summary_json(&result.summary(Measure::PingHop)),
+                    "pong_hop": summary_json(&result.summary(Measure::PongHop)),
+                },
                 "timer_lateness_us": summary_json(&result.summary(Measure::TimerLateness)),
                 "period_jitter_us": summary_json(&result.summary(Measure::PeriodJitter)),
                 "deadline_misses": result.deadline_misses,
@@ -166,6 +170,10 @@ pub fn added_over_floor(results: &[ModeResult]) -> BTreeMap<String, Value> {
     let mut added = BTreeMap::new();
     for result in results.iter().filter(|r| r.name != "timer_floor") {
         let e2e = comparable_end_to_end(result);
+        if e2e.count == 0 {
+            // The ping-pong has no end to end.
+            continue;
+        }
         let minus = |a: Option<f64>, b: Option<f64>| a.zip(b).map(|(a, b)| a - b);
         added.insert(
             result.name.to_string(),
@@ -196,7 +204,7 @@ pub fn goals(results: &[ModeResult]) -> Value {
     );
     let misses = find("iceoryx2").map(|r| r.deadline_misses);
     let floor_late = find("timer_floor").map(|r| r.timer_late_wakeups);
-    json!({
+    let mut goals = json!({
         "added_p50_at_most_50_us": {"measured": ice_p50, "met": ice_p50.map(|v| v <= 50.0)},
         "added_p99_at_most_150_us": {"measured": ice_p99, "met": ice_p99.map(|v| v <= 150.0)},
         "udp_added_at_least_2x_p50": {"measured_ratio": udp_ratio_p50, "met": udp_ratio_p50.map(|v| v >= 2.0)},
@@ -206,6 +214,89 @@ pub fn goals(results: &[ModeResult]) -> Value {
             "iceoryx2_deadline_misses": misses,
             "floor_late_wakeups": floor_late,
             "met": misses.zip(floor_late).map(|(m, f)| m <= f),
+        },
+    });
+    if let (Value::Object(goals), Value::Object(more)) = (&mut goals, transport_goals(results)) {
+        goals.extend(more);
+    }
+    goals
+}
+
+/// A ratio `a / b`, when both are known.
+fn ratio_of(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    a.zip(b).map(|(a, b)| a / b.max(1e-3))
+}
+
+/// The transport goals (issue 12), as ratios within this run: each iceoryx2 hop's p50 and
+/// p99 at most 1.2x the crossbeam hop's and below the UDP hop's; each hop's p50 within
+/// 2 us of the bare ping-pong hop; the added end to end at most 1.2x crossbeam's and
+/// below UDP's at p50 and p99; deadline misses at most the floor's late wake-ups + 10 %.
+pub fn transport_goals(results: &[ModeResult]) -> Value {
+    let find = |name: &str| results.iter().find(|r| r.name == name);
+    let hop = |mode: &str, measure: Measure| find(mode).map(|r| r.summary(measure));
+    let all_met = |values: &[Option<bool>]| -> Option<bool> {
+        values
+            .iter()
+            .copied()
+            .collect::<Option<Vec<bool>>>()
+            .map(|v| v.iter().all(|m| *m))
+    };
+    let mut per_hop = serde_json::Map::new();
+    let (mut vs_crossbeam, mut vs_udp, mut vs_pingpong) = (Vec::new(), Vec::new(), Vec::new());
+    let ping = hop("iceoryx2_pingpong", Measure::PingHop).and_then(|s| s.p50);
+    for measure in Measure::HOPS {
+        let ice = hop("iceoryx2", measure);
+        let crossbeam = hop("threads_crossbeam", measure);
+        let udp = hop("udp_loopback", measure);
+        let at = |s: Option<Summary>, p99: bool| s.and_then(|s| if p99 { s.p99 } else { s.p50 });
+        let r50 = ratio_of(at(ice, false), at(crossbeam, false));
+        let r99 = ratio_of(at(ice, true), at(crossbeam, true));
+        let crossbeam_met = all_met(&[r50.map(|r| r <= 1.2), r99.map(|r| r <= 1.2)]);
+        let udp_met = all_met(&[
+            at(ice, false).zip(at(udp, false)).map(|(i, u)| i < u),
+            at(ice, true).zip(at(udp, true)).map(|(i, u)| i < u),
+        ]);
+        let above_pingpong = at(ice, false).zip(ping).map(|(i, p)| i - p);
+        let pingpong_met = above_pingpong.map(|d| d <= 2.0);
+        vs_crossbeam.push(crossbeam_met);
+        vs_udp.push(udp_met);
+        vs_pingpong.push(pingpong_met);
+        per_hop.insert(
+            measure.name().to_string(),
+            json!({
+                "iceoryx2_p50_us": at(ice, false), "iceoryx2_p99_us": at(ice, true),
+                "crossbeam_p50_us": at(crossbeam, false), "crossbeam_p99_us": at(crossbeam, true),
+                "udp_p50_us": at(udp, false), "udp_p99_us": at(udp, true),
+                "ratio_to_crossbeam_p50": r50, "ratio_to_crossbeam_p99": r99,
+                "p50_above_pingpong_us": above_pingpong,
+            }),
+        );
+    }
+    let added = added_over_floor(results);
+    let added_at = |mode: &str, p: &str| added.get(mode).and_then(|v| v[p].as_f64());
+    let added_ratio = |p: &str| ratio_of(added_at("iceoryx2", p), added_at("threads_crossbeam", p));
+    let below_udp = |p: &str| {
+        added_at("iceoryx2", p)
+            .zip(added_at("udp_loopback", p))
+            .map(|(i, u)| i < u)
+    };
+    let misses = find("iceoryx2").map(|r| r.deadline_misses);
+    let floor_late = find("timer_floor").map(|r| r.timer_late_wakeups);
+    json!({
+        "hops": per_hop,
+        "pingpong_hop_p50_us": ping,
+        "hops_within_1_2x_crossbeam": {"met": all_met(&vs_crossbeam)},
+        "hops_below_udp": {"met": all_met(&vs_udp)},
+        "hops_within_2_us_of_pingpong": {"met": all_met(&vs_pingpong)},
+        "added_within_1_2x_crossbeam": {
+            "ratio_p50": added_ratio("p50"), "ratio_p99": added_ratio("p99"),
+            "met": all_met(&[added_ratio("p50").map(|r| r <= 1.2), added_ratio("p99").map(|r| r <= 1.2)]),
+        },
+        "added_below_udp": {"met": all_met(&[below_udp("p50"), below_udp("p99")])},
+        "misses_within_floor_plus_10_percent": {
+            "iceoryx2_deadline_misses": misses,
+            "floor_late_wakeups": floor_late,
+            "met": misses.zip(floor_late).map(|(m, f)| m as f64 <= f as f64 * 1.1),
         },
     })
 }
@@ -368,4 +459,103 @@ pub fn write_plot(results: &[ModeResult], path: &Path, rate_hz: u32) -> anyhow::
         Ok(())
     };
     draw().map_err(|err| anyhow::anyhow!("cannot draw {}: {err}", path.display()))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// A mode whose every hop took `hop_us` and whose datagrams reached the PLC after
+    /// `e2e_us` (one value each, so every percentile is that value).
+    fn mode(name: &'static str, hop_us: f64, e2e_us: f64) -> ModeResult {
+        let mut result = ModeResult::new(name).unwrap();
+        for hop in Measure::HOPS {
+            result.measures.record(hop, (hop_us * 1000.0) as u64);
+        }
+        result
+            .measures
+            .record(Measure::EndToEndReceived, (e2e_us * 1000.0) as u64);
+        result
+            .measures
+            .record(Measure::TimerLateness, (e2e_us * 1000.0) as u64);
+        result
+    }
+
+    fn transport(ice_hop_us: f64, ice_e2e_us: f64, misses: u64) -> Value {
+        let mut ice = mode("iceoryx2", ice_hop_us, ice_e2e_us);
+        ice.deadline_misses = misses;
+        let mut pingpong = ModeResult::new("iceoryx2_pingpong").unwrap();
+        pingpong.measures.record(Measure::PingHop, 4_000);
+        let mut floor = mode("timer_floor", 0.0, 20.0);
+        floor.timer_late_wakeups = 10;
+        transport_goals(&[
+            ice,
+            mode("threads_crossbeam", 5.0, 70.0),
+            mode("udp_loopback", 10.0, 120.0),
+            pingpong,
+            floor,
+        ])
+    }
+
+    #[test]
+    fn transport_goals_are_ratios_against_the_baselines_of_the_same_run() {
+        // Hops 5.9 us against crossbeam's 5 (1.18x), UDP's 10 and the ping-pong's 4
+        // (+1.9 us); added end to end 78 - 20 = 58 us against crossbeam's 50 (1.16x) and
+        // UDP's 100. (Not on a boundary: the histograms keep 3 significant digits.)
+        let met = transport(5.9, 78.0, 11);
+        assert_eq!(met["hops_within_1_2x_crossbeam"]["met"], true, "{met}");
+        assert_eq!(met["hops_below_udp"]["met"], true, "{met}");
+        assert_eq!(met["hops_within_2_us_of_pingpong"]["met"], true, "{met}");
+        assert_eq!(met["added_within_1_2x_crossbeam"]["met"], true, "{met}");
+        assert_eq!(met["added_below_udp"]["met"], true, "{met}");
+        // 11 misses against 10 late wake-ups: within + 10 %.
+        assert_eq!(
+            met["misses_within_floor_plus_10_percent"]["met"], true,
+            "{met}"
+        );
+        let ratio = met["hops"]["mca_ik"]["ratio_to_crossbeam_p50"]
+            .as_f64()
+            .unwrap();
+        assert!((ratio - 1.18).abs() < 0.01, "{ratio}");
+
+        // Hops of 6.5 us: 1.3x crossbeam and 2.5 us above the ping-pong; 130 us end to
+        // end: 110 added, above UDP's 100; 12 misses.
+        let missed = transport(6.5, 130.0, 12);
+        assert_eq!(
+            missed["hops_within_1_2x_crossbeam"]["met"], false,
+            "{missed}"
+        );
+        assert_eq!(missed["hops_below_udp"]["met"], true, "{missed}");
+        assert_eq!(
+            missed["hops_within_2_us_of_pingpong"]["met"], false,
+            "{missed}"
+        );
+        assert_eq!(
+            missed["added_within_1_2x_crossbeam"]["met"], false,
+            "{missed}"
+        );
+        assert_eq!(missed["added_below_udp"]["met"], false, "{missed}");
+        assert_eq!(
+            missed["misses_within_floor_plus_10_percent"]["met"], false,
+            "{missed}"
+        );
+    }
+
+    #[test]
+    fn a_goal_whose_mode_did_not_run_is_null_not_met() {
+        let goals = transport_goals(&[mode("iceoryx2", 6.0, 80.0)]);
+        assert!(
+            goals["hops_within_1_2x_crossbeam"]["met"].is_null(),
+            "{goals}"
+        );
+        assert!(
+            goals["hops_within_2_us_of_pingpong"]["met"].is_null(),
+            "{goals}"
+        );
+        assert!(
+            goals["misses_within_floor_plus_10_percent"]["met"].is_null(),
+            "{goals}"
+        );
+    }
 }

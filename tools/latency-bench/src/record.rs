@@ -26,11 +26,15 @@ pub enum Measure {
     EndToEndReceived,
     /// |interval between datagrams at the PLC − period|.
     PeriodJitter,
+    /// Bare ping-pong: the ping's publish → the echo's receive.
+    PingHop,
+    /// Bare ping-pong: the answer's publish → the pinger's receive.
+    PongHop,
 }
 
 impl Measure {
     /// Every measure.
-    pub const ALL: [Measure; 8] = [
+    pub const ALL: [Measure; 10] = [
         Measure::TimerLateness,
         Measure::HopVehicleMca,
         Measure::HopMcaIk,
@@ -39,6 +43,8 @@ impl Measure {
         Measure::EndToEnd,
         Measure::EndToEndReceived,
         Measure::PeriodJitter,
+        Measure::PingHop,
+        Measure::PongHop,
     ];
 
     /// The hops, in chain order.
@@ -60,6 +66,8 @@ impl Measure {
             Measure::EndToEnd => "end_to_end",
             Measure::EndToEndReceived => "end_to_end_received",
             Measure::PeriodJitter => "period_jitter",
+            Measure::PingHop => "ping_hop",
+            Measure::PongHop => "pong_hop",
         }
     }
 

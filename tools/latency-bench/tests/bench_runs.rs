@@ -105,6 +105,35 @@ fn two_seconds_per_mode_give_complete_sane_output() {
     assert_eq!(floor["end_to_end_us"], floor["timer_lateness_us"]);
     assert!(document["added_over_timer_floor_us"]["iceoryx2"]["p50"].is_f64());
     assert!(document["goals"]["added_p50_at_most_50_us"]["met"].is_boolean());
+    // The bare ping-pong ran one ping per tick and every transport goal could be judged.
+    let pingpong = &document["modes"]["iceoryx2_pingpong"];
+    let ticks = pingpong["ticks"].as_u64().unwrap();
+    assert!(
+        ticks > expected_ticks / 2 && ticks <= expected_ticks + 1,
+        "pingpong: {ticks} ticks"
+    );
+    for hop in ["ping_hop", "pong_hop"] {
+        let summary = &pingpong["pingpong_us"][hop];
+        assert!(
+            count(summary) > expected_ticks / 2,
+            "pingpong {hop}: {summary}"
+        );
+        percentiles_ordered(summary, &format!("pingpong {hop}"));
+    }
+    for goal in [
+        "hops_within_1_2x_crossbeam",
+        "hops_below_udp",
+        "hops_within_2_us_of_pingpong",
+        "added_within_1_2x_crossbeam",
+        "added_below_udp",
+        "misses_within_floor_plus_10_percent",
+    ] {
+        assert!(
+            document["goals"][goal]["met"].is_boolean(),
+            "{goal}: {}",
+            document["goals"]
+        );
+    }
 
     // Every file the JSON names exists and is not empty: the logs and the plot.
     let files: Vec<&str> = document["files"]
