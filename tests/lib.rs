@@ -175,6 +175,14 @@ pub fn stalled_out(status: &serde_json::Value) -> bool {
         )
 }
 
+/// Whether a supervisor's final report shows what a machine stall longer than the PLC's
+/// communication timeout leaves: plc-sim itself counted the comm timeout and the watchdog's
+/// last transition was `plc-fault` (the safe answer to a PLC that parked by itself).
+pub fn report_stalled_out(report: &serde_json::Value) -> bool {
+    report["plc"]["comm_timeouts"].as_u64().unwrap_or(0) >= 1
+        && report["watchdog"]["last_transition_reason"] == "plc-fault"
+}
+
 /// Read a JSON file.
 pub fn read_json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path)

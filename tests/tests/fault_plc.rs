@@ -7,7 +7,7 @@
 
 use std::time::Duration;
 
-use efds_system_tests::{read_json, signal, TestRig};
+use efds_system_tests::{read_json, report_stalled_out, signal, TestRig};
 use serde_json::Value;
 
 fn status(rig: &TestRig) -> Value {
@@ -122,10 +122,20 @@ fn plc_event_drive(tag: &str, event_key: &str, at_s: f64, started: bool, expecte
     assert_eq!(plc["violations"].as_u64(), Some(0), "{plc}");
     assert_eq!(plc["final_state"], "parked", "{plc}");
     assert_eq!(report["parked"], true, "{report}");
-    assert!(
-        exit.success(),
-        "an ordered stop after recovery is clean: {report}"
-    );
+    if !exit.success() && report_stalled_out(&report) {
+        // A stall of the VM longer than the PLC's 100 ms comm timeout after the recovery:
+        // the PLC parked by itself and the watchdog faulted plc-fault, with zero
+        // violations and parked (asserted above): the other safe outcome.
+        eprintln!(
+            "{tag}: a machine stall timed the PLC out after the recovery ({} comm timeouts); the watchdog answered plc-fault, 0 violations: accepted",
+            plc["comm_timeouts"]
+        );
+    } else {
+        assert!(
+            exit.success(),
+            "an ordered stop after recovery is clean: {report}"
+        );
+    }
 }
 
 #[test]

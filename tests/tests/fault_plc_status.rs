@@ -12,7 +12,7 @@ mod link_support;
 
 use std::time::{Duration, Instant};
 
-use efds_system_tests::{child_pid, read_json, TestRig};
+use efds_system_tests::{child_pid, read_json, report_stalled_out, TestRig, STALL_RETRIES};
 use link_support::{load_config, signal};
 use serde_json::Value;
 
@@ -324,33 +324,54 @@ fn a_plc_power_cycle_faults_and_start_waits_for_the_plc_parked_at_the_middle() {
 /// active while the watchdog is parked); after the event the PLC parks.
 #[test]
 fn a_plc_that_ignores_park_is_a_following_error() {
-    let config = "[watchdog]\nsoft_start_s = 1.0\n\n[plc_sim]\nignore_park_at_s = 5.0\nevent_duration_s = 3.0\n";
-    let rig = TestRig::new("status-ignore-park", config);
-    let supervisor = start_supervisor(&rig, 60);
-    let active = wait_for(&rig, 20.0, state_is("active"));
-    assert_eq!(active["watchdog"]["state"], "active", "{active}");
-    // plc-sim started with the supervisor; the drive is active from ~2.5 s on.
-    std::thread::sleep(Duration::from_millis(3_500));
-    rig.operator(&["park"]);
-    let faulted = wait_for(&rig, 10.0, |s| s["watchdog"]["state"] == "fault");
-    let parked = wait_for(&rig, 15.0, |s| s["plc_link"]["plc_state"] == "parked");
-    let report = finish(&rig, supervisor);
-    println!(
-        "MATRIX | PLC ignores park (5-8 s), operator park | watchdog {} / {} | PLC parked after the event: {} | plc-sim events {} | plc-sim {} datagrams, {} violations",
-        faulted["watchdog"]["state"],
-        faulted["watchdog"]["reason"],
-        parked["plc_link"]["plc_state"],
-        report["plc"]["status_events"],
-        report["plc"]["datagrams_received"],
-        report["plc"]["violations"],
-    );
-    assert_eq!(faulted["watchdog"]["state"], "fault", "{faulted}");
-    assert_eq!(
-        faulted["watchdog"]["reason"], "following-error",
-        "{faulted}"
-    );
-    assert_no_violations(&report, "ignore park");
-    assert_eq!(report["plc"]["final_state"], "parked", "{report}");
+    // A stall of the VM longer than the PLC's comm timeout before the event makes the PLC
+    // park by itself and the watchdog fault plc-fault first: safe, but the case did not
+    // happen; that run is checked (plc-sim counted the timeout, 0 violations) and the case
+    // runs again on a new rig, at most STALL_RETRIES times.
+    for attempt in 1..=STALL_RETRIES {
+        let config = "[watchdog]\nsoft_start_s = 1.0\n\n[plc_sim]\nignore_park_at_s = 5.0\nevent_duration_s = 3.0\n";
+        let rig = TestRig::new("status-ignore-park", config);
+        let supervisor = start_supervisor(&rig, 60);
+        let active = wait_for(&rig, 20.0, state_is("active"));
+        assert_eq!(active["watchdog"]["state"], "active", "{active}");
+        // plc-sim started with the supervisor; the drive is active from ~2.5 s on.
+        std::thread::sleep(Duration::from_millis(3_500));
+        rig.operator(&["park"]);
+        let faulted = wait_for(&rig, 10.0, |s| s["watchdog"]["state"] == "fault");
+        let parked = wait_for(&rig, 15.0, |s| s["plc_link"]["plc_state"] == "parked");
+        let report = finish(&rig, supervisor);
+        println!(
+            "MATRIX | PLC ignores park (5-8 s), operator park | watchdog {} / {} | PLC parked after the event: {} | plc-sim events {} | plc-sim {} datagrams, {} violations, {} comm timeouts",
+            faulted["watchdog"]["state"],
+            faulted["watchdog"]["reason"],
+            parked["plc_link"]["plc_state"],
+            report["plc"]["status_events"],
+            report["plc"]["datagrams_received"],
+            report["plc"]["violations"],
+            report["plc"]["comm_timeouts"],
+        );
+        assert_no_violations(&report, "ignore park");
+        assert_eq!(report["plc"]["final_state"], "parked", "{report}");
+        let ignored = report["plc"]["status_events"]["parks_ignored"]
+            .as_u64()
+            .unwrap_or(0);
+        if faulted["watchdog"]["reason"] == "plc-fault"
+            && ignored == 0
+            && report_stalled_out(&report)
+            && attempt < STALL_RETRIES
+        {
+            eprintln!(
+                "ignore park, attempt {attempt}: a machine stall timed the PLC out before the event (plc-fault, 0 violations); again on a new rig"
+            );
+            continue;
+        }
+        assert_eq!(faulted["watchdog"]["state"], "fault", "{faulted}");
+        assert_eq!(
+            faulted["watchdog"]["reason"], "following-error",
+            "{faulted}"
+        );
+        return;
+    }
 }
 
 /// Start while the PLC is still parking: refused with the reason (the watchdog parking:
