@@ -14,7 +14,7 @@ use efds_plc_udp::link::{
 };
 use efds_plc_udp::protocol::{decode_status_v1, StatusFrame};
 use efds_runtime::cli::{start_stage, StageArgs};
-use efds_runtime::clock::monotonic_ns;
+use efds_runtime::clock::{fallback_wait, monotonic_ns};
 use efds_runtime::heartbeat::HeartbeatSender;
 use efds_runtime::ports::SampleService;
 use efds_runtime::stats::{LatencyHistogram, LoopStats};
@@ -161,6 +161,8 @@ fn run() -> anyhow::Result<()> {
     // When plc-udp took the newest setpoint that answered a vehicle tick: the watchdog →
     // plc-udp hop, carried (sampled at the status rate) in the PlcStatus header.
     let mut last_input_receive_ns = 0u64;
+    let mut last_own_step_ns = 0u64;
+    let mut last_setpoint_ns = 0u64;
     let mut next_status_ns = 0u64;
     let mut next_window_ns = monotonic_ns() + LATENCY_WINDOW_NS;
     let mut receive_buffer = [0u8; 1500];
@@ -168,7 +170,14 @@ fn run() -> anyhow::Result<()> {
     heartbeat.maybe_send(monotonic_ns(), 0, &stats, true)?;
 
     while !context.shutdown.requested() {
-        approved.wait(Duration::from_millis(1))?;
+        // Woken by the watchdog; the fallback clock (status, silence, the core's own
+        // steps) runs once per period when it is silent (efds_runtime::clock::fallback_wait).
+        approved.wait(fallback_wait(
+            monotonic_ns(),
+            last_setpoint_ns,
+            last_own_step_ns,
+            period_ns,
+        ))?;
         // Only the newest waiting setpoint goes to the core: after a stall of plc-udp
         // itself the older ones are superseded (counted), never sent as a burst; the
         // core's re-check then sends the newest only if it is within reach of the last
@@ -181,6 +190,7 @@ fn run() -> anyhow::Result<()> {
         }
         if let Some(sample) = newest {
             let started_ns = monotonic_ns();
+            last_setpoint_ns = started_ns;
             let out = core.step(started_ns, Some(&sample), None);
             log_notices(&out, silence_ms);
             if let Some(datagram) = out.datagram {
@@ -216,6 +226,7 @@ fn run() -> anyhow::Result<()> {
             }
         }
         let now_ns = monotonic_ns();
+        last_own_step_ns = now_ns;
         let out = core.step(now_ns, None, None);
         log_notices(&out, silence_ms);
         if let Some(datagram) = out.datagram {

@@ -4,6 +4,8 @@
 //! TIMER_ABSTIME)` to the next deadline on a fixed grid, never a relative sleep, so that
 //! the period does not drift by the loop's own run time.
 
+use core::time::Duration;
+
 /// Nanoseconds of `CLOCK_MONOTONIC`.
 pub fn monotonic_ns() -> u64 {
     let mut ts = libc::timespec {
@@ -148,9 +150,60 @@ impl PeriodicTimer {
     }
 }
 
+/// How long an event-driven stage with a fallback clock (the watchdog, plc-udp) waits
+/// for its input: until half a period after the next input is due (the last input's
+/// arrival plus 1.5 periods), or one period after its own last step, whichever is later.
+///
+/// While upstream delivers, the stage therefore wakes only for its input: a fallback of
+/// one period after the previous input fired whenever the chain's jitter exceeded the
+/// stage's own step, just before the input came, and the input then waited behind a whole
+/// step of its own clock (the ik → watchdog hop's p99 tail). When upstream is silent the
+/// first step of its own clock comes half a period later than before, the next ones once
+/// per period as before.
+pub fn fallback_wait(
+    now_ns: u64,
+    last_input_ns: u64,
+    last_own_ns: u64,
+    period_ns: u64,
+) -> Duration {
+    let input_overdue_ns = last_input_ns.saturating_add(period_ns + period_ns / 2);
+    let own_due_ns = last_own_ns.saturating_add(period_ns);
+    Duration::from_nanos(input_overdue_ns.max(own_due_ns).saturating_sub(now_ns))
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
+
+    #[test]
+    fn the_fallback_waits_for_the_input_while_it_comes_and_keeps_the_period_in_silence() {
+        let period = 1_000_000;
+        // An input arrived at 10 ms and the step for it ended 20 us later: wait until
+        // 11.5 ms, half a period after the next input is due.
+        assert_eq!(
+            fallback_wait(10_020_000, 10_000_000, 10_000_000, period),
+            Duration::from_nanos(1_480_000)
+        );
+        // Upstream silent since 10 ms, own steps at 11.5 and 12.5 ms: once per period.
+        assert_eq!(
+            fallback_wait(11_510_000, 10_000_000, 11_500_000, period),
+            Duration::from_nanos(990_000)
+        );
+        assert_eq!(
+            fallback_wait(12_500_000, 10_000_000, 12_500_000, period),
+            Duration::from_nanos(1_000_000)
+        );
+        // Already overdue (a stall): no wait at all.
+        assert_eq!(
+            fallback_wait(20_000_000, 10_000_000, 11_500_000, period),
+            Duration::ZERO
+        );
+        // 4 kHz: half of 250 us.
+        assert_eq!(
+            fallback_wait(0, 0, 0, 250_000),
+            Duration::from_nanos(375_000)
+        );
+    }
     use super::*;
 
     #[test]

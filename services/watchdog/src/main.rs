@@ -5,9 +5,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Parser;
-use core::time::Duration;
 use efds_runtime::cli::{start_stage, StageArgs};
-use efds_runtime::clock::monotonic_ns;
+use efds_runtime::clock::{fallback_wait, monotonic_ns};
 use efds_runtime::heartbeat::HeartbeatSender;
 use efds_runtime::ports::SampleService;
 use efds_runtime::stats::LoopStats;
@@ -55,6 +54,7 @@ fn run() -> anyhow::Result<()> {
         .context("the watchdog cannot judge this rig's attitude")?;
     let mut stats = LoopStats::new()?;
     let mut last_step_ns = 0u64;
+    let mut last_command_ns = 0u64;
     let mut unknown_operator_commands = 0u64;
     let mut last_tick = 0;
     let mut slow_steps = 0_u64;
@@ -65,9 +65,18 @@ fn run() -> anyhow::Result<()> {
     let mut supervisor_gone_reported = false;
 
     while !context.shutdown.requested() {
-        // Woken by the IK; the 1 ms timeout (rounded up by epoll) is the fallback clock
-        // that keeps the watchdog stepping when the chain upstream is silent.
-        commands.wait(Duration::from_millis(1))?;
+        // Woken by the IK; the fallback clock keeps the watchdog stepping when the chain
+        // upstream is silent: half a period after the next command is due, then once
+        // per period (efds_runtime::clock::fallback_wait).
+        commands.wait(fallback_wait(
+            monotonic_ns(),
+            last_command_ns,
+            last_step_ns,
+            period_ns,
+        ))?;
+        // The command is taken first (the hop from the IK ends here), the side inputs
+        // after it; all of them reach the core before its step, e-stops first.
+        let mut next_command = commands.receive()?.map(|c| (c, monotonic_ns()));
         // Every operator command and button edge goes into the core's queue (an e-stop
         // first, never dropped); the next step applies them. E-stops first.
         while let Some(sample) = estop.receive()? {
@@ -112,13 +121,13 @@ fn run() -> anyhow::Result<()> {
             eprintln!("watchdog: the supervisor is gone: parking, then leaving");
         }
         let mut stepped = false;
-        while let Some(command) = commands.receive()? {
+        while let Some((command, received_ns)) = next_command {
             let started_ns = monotonic_ns();
             let mut output = watchdog.step(started_ns, None, Some(&command), None);
             let stepped_ns = monotonic_ns();
             // The hop from the IK to the watchdog travels with the setpoint.
             output.setpoint.header.t_input_publish_ns = command.header.t_publish_ns;
-            output.setpoint.header.t_input_receive_ns = started_ns;
+            output.setpoint.header.t_input_receive_ns = received_ns;
             approved.publish(output.setpoint)?;
             let published_ns = status.publish(output.status)?;
             stats.record_loop(published_ns.saturating_sub(started_ns));
@@ -146,8 +155,10 @@ fn run() -> anyhow::Result<()> {
                 stats.deadline_misses += 1;
             }
             last_step_ns = started_ns;
+            last_command_ns = started_ns;
             last_tick = command.header.tick;
             stepped = true;
+            next_command = commands.receive()?.map(|c| (c, monotonic_ns()));
         }
         let now_ns = monotonic_ns();
         if watchdog.operator_pending()
