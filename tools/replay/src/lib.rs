@@ -94,9 +94,36 @@ pub enum MotionSource<'a> {
     Recorded(&'a MotionTrack),
 }
 
+/// What [`run`] writes to its `out` per tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TraceFormat {
+    /// The [`TRACE_HEADER`] line, then one CSV row per tick.
+    #[default]
+    Csv,
+    /// Nothing: `out` is not written to. The summary and the recording (so the metrics)
+    /// are those of a run with the CSV.
+    None,
+}
+
+impl TraceFormat {
+    /// Every format, by name: `replay --trace NAME`.
+    pub const NAMES: &'static str = "csv or none";
+
+    /// The format of a name (`csv`, `none`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "csv" => Some(Self::Csv),
+            "none" => Some(Self::None),
+            _ => None,
+        }
+    }
+}
+
 /// What else a replay does besides the trace.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReplayOptions {
+    /// What is written to `out` per tick.
+    pub trace: TraceFormat,
     /// Record the signals for the metrics and plots (and evaluate the vestibular model).
     pub record: bool,
     /// The vestibular model for the perceived signals.
@@ -108,6 +135,7 @@ pub struct ReplayOptions {
 impl Default for ReplayOptions {
     fn default() -> Self {
         Self {
+            trace: TraceFormat::Csv,
             record: true,
             vestibular: VestibularModel::Meiry,
             max_recorded_samples: 3_600_000,
@@ -409,8 +437,8 @@ pub fn recording_from_samples(
     Ok(aligned)
 }
 
-/// Run `duration_s` of simulated time from `source`, writing the trace to `out`, and
-/// record the signals for the metrics if `options.record`.
+/// Run `duration_s` of simulated time from `source`, writing the trace to `out` (as
+/// `options.trace` says), and record the signals for the metrics if `options.record`.
 pub fn run(
     config: &Config,
     source: MotionSource<'_>,
@@ -453,7 +481,10 @@ pub fn run(
     let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, tick_period_s)
         .map_err(|e| setup("watchdog")(&e))?;
 
-    writeln!(out, "{TRACE_HEADER}")?;
+    let csv = options.trace == TraceFormat::Csv;
+    if csv {
+        writeln!(out, "{TRACE_HEADER}")?;
+    }
     let ticks = (duration_s / tick_period_s).round() as u64;
     let mut recorder = if options.record {
         let every = ticks.div_ceil(options.max_recorded_samples.max(1) as u64);
@@ -537,6 +568,12 @@ pub fn run(
             summary.stroke_range_m.0 = summary.stroke_range_m.0.min(*stroke);
             summary.stroke_range_m.1 = summary.stroke_range_m.1.max(*stroke);
         }
+        summary.ticks = tick;
+        summary.final_watchdog_state = Some(watchdog.state());
+        summary.watchdog_limit_hits = output.status.limit_hits.iter().sum();
+        if !csv {
+            continue;
+        }
         let f = motion.specific_force_head_m_s2;
         let w = motion.angular_velocity_rad_s;
         writeln!(
@@ -568,9 +605,6 @@ pub fn run(
             setpoint.stroke_m[2],
             WatchdogState::from_code(setpoint.watchdog_state).map_or("?", WatchdogState::as_str),
         )?;
-        summary.ticks = tick;
-        summary.final_watchdog_state = Some(watchdog.state());
-        summary.watchdog_limit_hits = output.status.limit_hits.iter().sum();
     }
     Ok(ReplayRun {
         summary,

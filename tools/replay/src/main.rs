@@ -1,9 +1,10 @@
 //! `replay`: the EFDS cores in one thread with simulated time, for a scripted manoeuvre, a
 //! recorded driver input or recorded vehicle motion (a CSV, or the `vehicle_motion` of an
 //! MCAP recording), as fast as the machine allows.
-//! Writes `DIR/trace.csv`, `DIR/metrics.json` (cue quality) and the PNG plots.
+//! Writes `DIR/trace.csv` (not with `--trace none`), `DIR/metrics.json` (cue quality) and
+//! the PNG plots (not with `--no-plots`).
 
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -15,7 +16,7 @@ use efds_config::Config;
 use efds_mca::vestibular::VestibularModel;
 use efds_recording::read::RecordingFile;
 use efds_replay::motion::MotionTrack;
-use efds_replay::{MotionSource, ReplayOptions};
+use efds_replay::{MotionSource, ReplayOptions, TraceFormat};
 use shared_types::VehicleMotion;
 
 /// Replay a manoeuvre or a recorded driver input through the EFDS cores offline.
@@ -56,10 +57,20 @@ struct Args {
     /// Output directory (created if missing); the trace goes to DIR/trace.csv.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    /// The per-tick trace: csv (DIR/trace.csv, one row per tick) or none (no trace file,
+    /// and no time spent formatting it; metrics.json, the plots and the summary are the
+    /// same as with csv).
+    #[arg(long, value_name = "FORMAT", default_value = "csv")]
+    trace: String,
+    /// Draw no PNG plots (metrics.json and the summary are the same as with them).
+    #[arg(long)]
+    no_plots: bool,
 }
 
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
+    let trace = TraceFormat::from_name(&args.trace)
+        .with_context(|| format!("--trace {:?}: expected {}", args.trace, TraceFormat::NAMES))?;
     let vestibular = VestibularModel::from_name(&args.vestibular).with_context(|| {
         format!(
             "--vestibular {:?}: expected one of meiry, reid-nahon, zacharias",
@@ -120,9 +131,19 @@ fn run() -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
     let trace_path = args.out.join("trace.csv");
-    let file = std::fs::File::create(&trace_path)
-        .with_context(|| format!("cannot create {}", trace_path.display()))?;
-    let mut writer = BufWriter::new(file);
+    let mut trace_file = match trace {
+        TraceFormat::Csv => Some(BufWriter::new(
+            std::fs::File::create(&trace_path)
+                .with_context(|| format!("cannot create {}", trace_path.display()))?,
+        )),
+        TraceFormat::None => {
+            note_stale(&trace_path, "--trace none");
+            None
+        }
+    };
+    let mut sink = std::io::sink();
+    // The wall time of everything the run does from here: the cores' setup, the ticks
+    // (with the trace), the metrics and the plots.
     let started = std::time::Instant::now();
     let source = match &track {
         Some(track) => MotionSource::Recorded(track),
@@ -131,37 +152,30 @@ fn run() -> anyhow::Result<()> {
         },
     };
     let options = ReplayOptions {
+        trace,
         vestibular,
         ..ReplayOptions::default()
     };
-    let run = efds_replay::run(&config, source, &options, duration, &mut writer)?;
-    std::io::Write::flush(&mut writer).context("cannot write the trace")?;
-    let wall_s = started.elapsed().as_secs_f64();
-    let summary = run.summary;
-    println!(
-        "replay: {} ticks ({:.1} s simulated) in {:.2} s wall ({:.0}x real time) -> {}",
-        summary.ticks,
-        duration,
-        wall_s,
-        duration / wall_s.max(1e-9),
-        trace_path.display()
-    );
-    println!(
-        "replay: max platform roll {:.2} deg, pitch {:.2} deg; strokes {:.4}..{:.4} m; watchdog {} ({} limit hits)",
-        summary.max_platform_roll_rad.to_degrees(),
-        summary.max_platform_pitch_rad.to_degrees(),
-        summary.stroke_range_m.0,
-        summary.stroke_range_m.1,
-        summary.final_watchdog_state.map_or("-", |s| s.as_str()),
-        summary.watchdog_limit_hits
-    );
+    let out: &mut dyn Write = match &mut trace_file {
+        Some(file) => file,
+        None => &mut sink,
+    };
+    let run = efds_replay::run(&config, source, &options, duration, out)?;
+    out.flush().context("cannot write the trace")?;
+    drop(trace_file);
+    let ticks_wall_s = started.elapsed().as_secs_f64();
+    let mut metrics_wall_s = 0.0;
+    let mut plots_wall_s = 0.0;
+    let mut lines = Vec::new();
     if let Some(recording) = &run.recording {
+        let metrics_started = std::time::Instant::now();
         let quality = efds_replay::cue_quality(recording);
         let metrics_path = args.out.join("metrics.json");
         let json = serde_json::to_string_pretty(&quality).context("cannot encode the metrics")?;
         std::fs::write(&metrics_path, json + "\n")
             .with_context(|| format!("cannot write {}", metrics_path.display()))?;
-        println!(
+        metrics_wall_s = metrics_started.elapsed().as_secs_f64();
+        lines.push(format!(
             "replay: {} ({}, {}): delay pitch {} s, f_x {} s; correlation roll {}, pitch {} -> {}",
             quality.mca,
             quality.vestibular,
@@ -175,14 +189,52 @@ fn run() -> anyhow::Result<()> {
             show(quality.roll.correlation),
             show(quality.pitch.correlation),
             metrics_path.display()
-        );
-        match efds_replay::plots::write_plots(recording, &args.out) {
-            Ok(paths) => {
-                let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
-                println!("replay: plots {}", names.join(", "));
+        ));
+        if args.no_plots {
+            for png in efds_replay::plots::PLOT_FILES {
+                note_stale(&args.out.join(png), "--no-plots");
             }
-            Err(err) => eprintln!("replay: warning: no plots: {err}"),
+            lines.push("replay: no plots (--no-plots)".to_string());
+        } else {
+            let plots_started = std::time::Instant::now();
+            match efds_replay::plots::write_plots(recording, &args.out) {
+                Ok(paths) => {
+                    let names: Vec<String> =
+                        paths.iter().map(|p| p.display().to_string()).collect();
+                    lines.push(format!("replay: plots {}", names.join(", ")));
+                }
+                Err(err) => eprintln!("replay: warning: no plots: {err}"),
+            }
+            plots_wall_s = plots_started.elapsed().as_secs_f64();
         }
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let summary = run.summary;
+    println!(
+        "replay: {} ticks ({:.1} s simulated) in {:.3} s wall ({:.0}x real time; setup and ticks {:.3} s, metrics {:.3} s, plots {:.3} s) -> {}",
+        summary.ticks,
+        duration,
+        wall_s,
+        duration / wall_s.max(1e-9),
+        ticks_wall_s,
+        metrics_wall_s,
+        plots_wall_s,
+        match trace {
+            TraceFormat::Csv => trace_path.display().to_string(),
+            TraceFormat::None => "no trace (--trace none)".to_string(),
+        }
+    );
+    println!(
+        "replay: max platform roll {:.2} deg, pitch {:.2} deg; strokes {:.4}..{:.4} m; watchdog {} ({} limit hits)",
+        summary.max_platform_roll_rad.to_degrees(),
+        summary.max_platform_pitch_rad.to_degrees(),
+        summary.stroke_range_m.0,
+        summary.stroke_range_m.1,
+        summary.final_watchdog_state.map_or("-", |s| s.as_str()),
+        summary.watchdog_limit_hits
+    );
+    for line in lines {
+        println!("{line}");
     }
     Ok(())
 }
@@ -224,6 +276,16 @@ fn track_from_mcap(path: &std::path::Path) -> anyhow::Result<MotionTrack> {
         made.track.start_s() + made.track.duration_s()
     );
     Ok(made.track)
+}
+
+/// A file that this run does not write but an earlier one did: said on stderr, left as it is.
+fn note_stale(path: &std::path::Path, because: &str) {
+    if path.exists() {
+        eprintln!(
+            "replay: note: {} is from an earlier run ({because} writes none; left as it is)",
+            path.display()
+        );
+    }
 }
 
 fn show(value: Option<f64>) -> String {

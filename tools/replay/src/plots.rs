@@ -18,6 +18,9 @@ pub const FONT_PATHS: &[&str] = &[
     "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
 ];
 
+/// The files [`write_plots`] writes into its directory.
+pub const PLOT_FILES: [&str; 3] = ["roll_pitch.png", "perceived.png", "strokes.png"];
+
 /// Why the plots could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
@@ -173,7 +176,8 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
     let perceived_platform = thin(&recording.platform);
     let strokes = thin(&recording.strokes_m);
 
-    let roll_pitch = dir.join("roll_pitch.png");
+    let [roll_pitch_file, perceived_file, strokes_file] = PLOT_FILES;
+    let roll_pitch = dir.join(roll_pitch_file);
     draw(
         &roll_pitch,
         &t_s,
@@ -205,7 +209,7 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
             ("platform", perceived_platform.iter().map(f).collect()),
         ]
     };
-    let perceived = dir.join("perceived.png");
+    let perceived = dir.join(perceived_file);
     draw(
         &perceived,
         &t_s,
@@ -243,7 +247,7 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
         ],
     )?;
 
-    let strokes_path = dir.join("strokes.png");
+    let strokes_path = dir.join(strokes_file);
     draw(
         &strokes_path,
         &t_s,
