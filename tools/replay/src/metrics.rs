@@ -78,6 +78,11 @@ fn lagged_correlation(v: &[f64], p: &[f64], lag: isize, stride: usize) -> Option
 /// cross-correlation is largest, searched over ±`max_lag_s`; positive when the platform
 /// lags. `None` when a signal is constant. Long signals are searched coarse to fine
 /// (every d-th sample first, then every lag within ±d of the coarse best).
+///
+/// Every correlation is [`lagged_correlation`]'s, bit for bit (its sums are added up in
+/// the same order), but computed by [`correlations_over`]: the coarse pass on copies of
+/// every d-th sample, several lags side by side, two of the five sums shared as prefix
+/// sums. The lags are then compared in the same outward order, so the delay is the same.
 pub fn delay_at_max_cross_correlation(
     vehicle: &[f64],
     platform: &[f64],
@@ -88,13 +93,15 @@ pub fn delay_at_max_cross_correlation(
     if n < 4 || step_s.is_nan() || step_s <= 0.0 {
         return None;
     }
+    let (vehicle, platform) = (&vehicle[..n], &platform[..n]);
     let max_lag = ((max_lag_s / step_s).round() as usize).min(n / 2) as isize;
     let work = n as f64 * (2 * max_lag + 1) as f64;
     let d = ((work / 5e7).sqrt().ceil() as usize).max(1);
-    let best_over = |lags: &mut dyn Iterator<Item = isize>, stride: usize| {
+    let best_over = |lags: &mut dyn Iterator<Item = isize>,
+                     correlation: &dyn Fn(isize) -> Option<f64>| {
         let mut best: Option<(isize, f64)> = None;
         for lag in lags {
-            if let Some(c) = lagged_correlation(vehicle, platform, lag, stride) {
+            if let Some(c) = correlation(lag) {
                 // Ties go to the smallest |lag| (earliest found when scanning outward).
                 if best.is_none_or(|(_, b)| c > b) {
                     best = Some((lag, c));
@@ -113,14 +120,157 @@ pub fn delay_at_max_cross_correlation(
         })
     };
     let coarse = if d > 1 {
-        let lags = outward(0, max_lag / d as isize).map(|l| l * d as isize);
-        best_over(&mut lags.into_iter(), d)?.0
+        // Every d-th sample from 0: lag m·d at stride d is lag m of these (with
+        // |lag| ≤ n/2 both leave far more than 2 samples, so the guards agree too).
+        let vehicle_d: Vec<f64> = vehicle.iter().step_by(d).copied().collect();
+        let platform_d: Vec<f64> = platform.iter().step_by(d).copied().collect();
+        let m = max_lag / d as isize;
+        let table = correlations_over(&vehicle_d, &platform_d, -m, m);
+        best_over(&mut outward(0, m), &|k| table[(k + m) as usize])?.0 * d as isize
     } else {
         0
     };
     let radius = if d > 1 { d as isize } else { max_lag };
+    let (lo, hi) = (
+        (coarse - radius).max(-max_lag),
+        (coarse + radius).min(max_lag),
+    );
+    let table = correlations_over(vehicle, platform, lo, hi);
     let mut fine = outward(coarse, radius).filter(|l| l.abs() <= max_lag);
-    best_over(&mut fine, 1).map(|(lag, _)| lag as f64 * step_s)
+    best_over(&mut fine, &|lag| table[(lag - lo) as usize]).map(|(lag, _)| lag as f64 * step_s)
+}
+
+/// Lags the cross-correlation kernel adds up side by side.
+const LANES: usize = 4;
+
+/// `lagged_correlation(v, p, lag, 1)` for every lag in `lo..=hi`, bit for bit: entry k is
+/// lag `lo + k`.
+///
+/// For a lag ≥ 0 the sum runs over i in 0..n − lag of v[i] and p[i + lag], so Σv and Σv²
+/// are prefix sums of v, shared by every lag; for a lag < 0, substituting k = i + lag, it
+/// runs over k in 0..n + lag of p[k] and v[k − lag], so Σp and Σp² are prefix sums of p
+/// (and a·b is b·a exactly). The other three sums go through [`forward_lag_sums`].
+fn correlations_over(v: &[f64], p: &[f64], lo: isize, hi: isize) -> Vec<Option<f64>> {
+    let n = v.len().min(p.len());
+    let (v, p) = (&v[..n], &p[..n]);
+    let mut out = vec![None; (hi - lo + 1).max(0) as usize];
+    // lagged_correlation's guard: fewer than 2 samples overlap (and it answers so itself).
+    let summed = |lag: isize| n as isize - lag.abs() >= 2;
+    let longest = n as isize - 2;
+    let first = lo.max(0);
+    let top = hi.min(longest);
+    if top >= first {
+        let (prefix, prefix_sq) = prefix_sums(v);
+        let mut sums = vec![[0.0; 5]; (top - first + 1) as usize];
+        forward_lag_sums(v, p, &prefix, &prefix_sq, first as usize, &mut sums);
+        for (lag, [sv, svv, sp, spp, svp]) in (first..=top).zip(sums) {
+            let count = (n as isize - lag) as f64;
+            out[(lag - lo) as usize] = correlation_of(sv, sp, svv, spp, svp, count);
+        }
+    }
+    let last = hi.min(-1);
+    let bottom = lo.max(-longest);
+    if last >= bottom {
+        let (prefix, prefix_sq) = prefix_sums(p);
+        let (nearest, farthest) = ((-last) as usize, (-bottom) as usize);
+        let mut sums = vec![[0.0; 5]; farthest - nearest + 1];
+        forward_lag_sums(p, v, &prefix, &prefix_sq, nearest, &mut sums);
+        for (lag, [sp, spp, sv, svv, svp]) in (nearest..=farthest).map(|l| -(l as isize)).zip(sums)
+        {
+            let count = (n as isize + lag) as f64;
+            out[(lag - lo) as usize] = correlation_of(sv, sp, svv, spp, svp, count);
+        }
+    }
+    for (k, slot) in out.iter_mut().enumerate() {
+        let lag = lo + k as isize;
+        if !summed(lag) {
+            *slot = lagged_correlation(v, p, lag, 1);
+        }
+    }
+    out
+}
+
+/// [`lagged_correlation`]'s result from its sums: the same operations in the same order.
+fn correlation_of(sv: f64, sp: f64, svv: f64, spp: f64, svp: f64, count: f64) -> Option<f64> {
+    let cov = svp - sv * sp / count;
+    let var_v = svv - sv * sv / count;
+    let var_p = spp - sp * sp / count;
+    if var_v <= 0.0 || var_p <= 0.0 {
+        return None;
+    }
+    Some(cov / (var_v * var_p).sqrt())
+}
+
+/// Running sums of x and of x² from 0.0 in increasing i: entry k holds the first k terms.
+fn prefix_sums(x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut sum = Vec::with_capacity(x.len() + 1);
+    let mut sum_sq = Vec::with_capacity(x.len() + 1);
+    let (mut s, mut ss) = (0.0, 0.0);
+    sum.push(s);
+    sum_sq.push(ss);
+    for &a in x {
+        s += a;
+        ss += a * a;
+        sum.push(s);
+        sum_sq.push(ss);
+    }
+    (sum, sum_sq)
+}
+
+/// [Σx, Σx², Σy, Σy², Σxy] over i in 0..n − lag of x[i] and y[i + lag], for the lags
+/// `lag0..lag0 + out.len()` (each ≥ 0 and at most n − 2), every sum added up from 0.0 in
+/// increasing i as [`lagged_correlation`] does. Σx and Σx² are read from the prefix sums
+/// of x; the other three are added up for [`LANES`] lags at once (independent sums, so
+/// the processor overlaps them): over the range all of them share, then each lag alone
+/// to its own end.
+fn forward_lag_sums(
+    x: &[f64],
+    y: &[f64],
+    prefix_x: &[f64],
+    prefix_xx: &[f64],
+    lag0: usize,
+    out: &mut [[f64; 5]],
+) {
+    let n = x.len().min(y.len());
+    let mut lag = lag0;
+    for chunk in out.chunks_mut(LANES) {
+        let lanes = chunk.len();
+        let mut sy = [0.0; LANES];
+        let mut syy = [0.0; LANES];
+        let mut sxy = [0.0; LANES];
+        let common_end = n - (lag + lanes - 1);
+        if lanes == LANES {
+            let ys = &y[lag..lag + common_end + LANES - 1];
+            for (&a, b) in x[..common_end].iter().zip(ys.windows(LANES)) {
+                for j in 0..LANES {
+                    let b = b[j];
+                    sy[j] += b;
+                    syy[j] += b * b;
+                    sxy[j] += a * b;
+                }
+            }
+        } else {
+            for (i, &a) in x[..common_end].iter().enumerate() {
+                for j in 0..lanes {
+                    let b = y[i + lag + j];
+                    sy[j] += b;
+                    syy[j] += b * b;
+                    sxy[j] += a * b;
+                }
+            }
+        }
+        for (j, slot) in chunk.iter_mut().enumerate() {
+            let end = n - (lag + j);
+            for i in common_end..end {
+                let (a, b) = (x[i], y[i + lag + j]);
+                sy[j] += b;
+                syy[j] += b * b;
+                sxy[j] += a * b;
+            }
+            *slot = [prefix_x[end], prefix_xx[end], sy[j], syy[j], sxy[j]];
+        }
+        lag += lanes;
+    }
 }
 
 /// False cues: the number of maximal runs of samples where `|platform| > threshold` and
@@ -312,6 +462,161 @@ mod tests {
         assert!((duration - 0.025).abs() < 1e-12);
         // Below threshold on the platform is never a false cue.
         assert_eq!(false_cues(&v, &vec![0.4; 60], 0.5, T), (0, 0.0));
+    }
+
+    /// The delay search as it was before [`correlations_over`]: one
+    /// [`lagged_correlation`] per lag (the coarse pass at stride d on the full signals).
+    /// The delay of `platform` behind `vehicle`, s, at which their (Pearson-normalised)
+    /// cross-correlation is largest, searched over ±`max_lag_s`; positive when the platform
+    /// lags. `None` when a signal is constant. Long signals are searched coarse to fine
+    /// (every d-th sample first, then every lag within ±d of the coarse best).
+    fn reference_delay(
+        vehicle: &[f64],
+        platform: &[f64],
+        step_s: f64,
+        max_lag_s: f64,
+    ) -> Option<f64> {
+        let n = vehicle.len().min(platform.len());
+        if n < 4 || step_s.is_nan() || step_s <= 0.0 {
+            return None;
+        }
+        let max_lag = ((max_lag_s / step_s).round() as usize).min(n / 2) as isize;
+        let work = n as f64 * (2 * max_lag + 1) as f64;
+        let d = ((work / 5e7).sqrt().ceil() as usize).max(1);
+        let best_over = |lags: &mut dyn Iterator<Item = isize>, stride: usize| {
+            let mut best: Option<(isize, f64)> = None;
+            for lag in lags {
+                if let Some(c) = lagged_correlation(vehicle, platform, lag, stride) {
+                    // Ties go to the smallest |lag| (earliest found when scanning outward).
+                    if best.is_none_or(|(_, b)| c > b) {
+                        best = Some((lag, c));
+                    }
+                }
+            }
+            best
+        };
+        let outward = |centre: isize, radius: isize| {
+            (0..=radius).flat_map(move |r| {
+                if r == 0 {
+                    vec![centre]
+                } else {
+                    vec![centre - r, centre + r]
+                }
+            })
+        };
+        let coarse = if d > 1 {
+            let lags = outward(0, max_lag / d as isize).map(|l| l * d as isize);
+            best_over(&mut lags.into_iter(), d)?.0
+        } else {
+            0
+        };
+        let radius = if d > 1 { d as isize } else { max_lag };
+        let mut fine = outward(coarse, radius).filter(|l| l.abs() <= max_lag);
+        best_over(&mut fine, 1).map(|(lag, _)| lag as f64 * step_s)
+    }
+
+    /// A deterministic test signal of `n` samples: a random walk (xorshift), a constant,
+    /// the walk with one NaN, a tiny sine, or the walk rounded (many ties).
+    fn test_signal(state: &mut u64, n: usize, kind: u32) -> Vec<f64> {
+        let mut walk = 0.0;
+        (0..n)
+            .map(|i| {
+                *state ^= *state << 13;
+                *state ^= *state >> 7;
+                *state ^= *state << 17;
+                walk = 0.999 * walk + ((*state >> 11) as f64 / (1_u64 << 53) as f64 - 0.5);
+                match kind {
+                    0 => walk,
+                    1 => 3.0,
+                    2 if i == n / 3 => f64::NAN,
+                    2 => walk,
+                    3 => (i as f64 * 0.001).sin() * 1e-9,
+                    _ => walk.round(),
+                }
+            })
+            .collect()
+    }
+
+    fn bits(value: Option<f64>) -> Option<u64> {
+        value.map(f64::to_bits)
+    }
+
+    #[test]
+    fn every_lag_of_the_table_is_lagged_correlation_bit_for_bit() {
+        let mut state = 0x9E37_79B9_7F4A_7C15;
+        let mut compared = 0;
+        for n in 0..40 {
+            for kind in 0..5 {
+                let v = test_signal(&mut state, n, kind);
+                // Unequal lengths: the common length counts.
+                let p = test_signal(&mut state, n + kind as usize, (kind + 1) % 5);
+                let m = n as isize;
+                for (lo, hi) in [(-m - 3, m + 3), (-2, 1), (0, 6), (-7, -1), (3, 2)] {
+                    let table = correlations_over(&v, &p, lo, hi);
+                    assert_eq!(table.len(), (hi - lo + 1).max(0) as usize);
+                    for (k, c) in table.iter().enumerate() {
+                        let lag = lo + k as isize;
+                        assert_eq!(
+                            bits(*c),
+                            bits(lagged_correlation(&v, &p, lag, 1)),
+                            "n {n} kind {kind} lag {lag}"
+                        );
+                        compared += 1;
+                    }
+                }
+            }
+        }
+        let v = test_signal(&mut state, 3000, 0);
+        let p = test_signal(&mut state, 2900, 0);
+        for (k, c) in correlations_over(&v, &p, -2905, 2905).iter().enumerate() {
+            let lag = k as isize - 2905;
+            assert_eq!(
+                bits(*c),
+                bits(lagged_correlation(&v, &p, lag, 1)),
+                "lag {lag}"
+            );
+        }
+        assert!(compared > 10_000, "{compared}");
+    }
+
+    #[test]
+    fn the_delay_is_the_one_of_the_scalar_search_bit_for_bit() {
+        let mut state = 0x2545_F491_4F6C_DD1D;
+        // Short signals (one pass over every lag) and long ones (coarse to fine, d up to 5).
+        for n in [
+            0_usize, 3, 4, 5, 9, 17, 100, 1000, 7100, 12_000, 40_000, 120_000,
+        ] {
+            for kind in 0..5 {
+                for (step_s, max_lag_s) in [
+                    (1e-3, 5.0),
+                    (1e-3, 0.004),
+                    (2e-3, 2.0),
+                    (1e-3, 0.0),
+                    (1e-3, -1.0),
+                    (f64::NAN, 1.0),
+                ] {
+                    if n >= 40_000 && (kind != 0 || max_lag_s != 5.0) {
+                        continue; // the long ones once: the reference takes a while
+                    }
+                    let v = test_signal(&mut state, n, kind);
+                    let mut p = test_signal(&mut state, n + n % 3, kind % 4);
+                    // The platform partly follows the vehicle, n/7 samples later.
+                    let shift = n / 7;
+                    if shift > 0 {
+                        for i in (shift..p.len().min(n)).rev() {
+                            p[i] = 0.5 * v[i - shift] + 0.1 * p[i];
+                        }
+                    }
+                    let expected = reference_delay(&v, &p, step_s, max_lag_s);
+                    let found = delay_at_max_cross_correlation(&v, &p, step_s, max_lag_s);
+                    assert_eq!(
+                        bits(found),
+                        bits(expected),
+                        "n {n} kind {kind} step {step_s} max lag {max_lag_s}: {found:?} vs {expected:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
