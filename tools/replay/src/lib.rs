@@ -172,6 +172,20 @@ pub struct Recording {
     pub mca_flags: Vec<u32>,
 }
 
+impl Recording {
+    /// Room for `samples` more entries in every series.
+    fn reserve(&mut self, samples: usize) {
+        self.t_s.reserve_exact(samples);
+        self.vehicle_roll_pitch_rad.reserve_exact(samples);
+        self.platform_roll_pitch_heave.reserve_exact(samples);
+        self.strokes_m.reserve_exact(samples);
+        self.vehicle.reserve_exact(samples);
+        self.platform.reserve_exact(samples);
+        self.at_limit.reserve_exact(samples);
+        self.mca_flags.reserve_exact(samples);
+    }
+}
+
 /// The limits of the actuator strokes, m.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StrokeLimits {
@@ -263,9 +277,15 @@ struct Recorder {
 }
 
 impl Recorder {
-    /// A recorder of every `every`-th step, with `config`'s tick, MCA limits and stroke
-    /// limits.
-    fn new(config: &Config, options: &ReplayOptions, every: u64) -> Result<Self, ReplayError> {
+    /// A recorder of every `every`-th of `steps` steps, with `config`'s tick, MCA limits
+    /// and stroke limits. The series are allocated for all of them up front, so that a
+    /// step never grows (copies) a vector.
+    fn new(
+        config: &Config,
+        options: &ReplayOptions,
+        every: u64,
+        steps: u64,
+    ) -> Result<Self, ReplayError> {
         let tick_period_s = config.tick_period_s();
         let vestibular = || {
             Vestibular::new(options.vestibular, tick_period_s).map_err(|e| ReplayError::Setup {
@@ -274,6 +294,15 @@ impl Recorder {
             })
         };
         let every = every.max(1);
+        let samples = usize::try_from(steps / every).unwrap_or(usize::MAX);
+        let mut recording = Recording {
+            step_s: tick_period_s * every as f64,
+            algorithm: Some(config.mca.algorithm),
+            vestibular: options.vestibular,
+            stroke_limits_m: Some(StrokeLimits::of(config)),
+            ..Recording::default()
+        };
+        recording.reserve(samples);
         Ok(Self {
             every,
             steps: 0,
@@ -288,13 +317,7 @@ impl Recorder {
             platform: vestibular()?,
             last_heave_rate_m_s: 0.0,
             last_tilt_rad: [0.0; 2],
-            recording: Recording {
-                step_s: tick_period_s * every as f64,
-                algorithm: Some(config.mca.algorithm),
-                vestibular: options.vestibular,
-                stroke_limits_m: Some(StrokeLimits::of(config)),
-                ..Recording::default()
-            },
+            recording,
         })
     }
 
@@ -420,7 +443,7 @@ pub fn recording_from_samples(
         });
     }
     let every = (matched.len() as u64).div_ceil(options.max_recorded_samples.max(1) as u64);
-    let mut recorder = Recorder::new(config, options, every)?;
+    let mut recorder = Recorder::new(config, options, every, matched.len() as u64)?;
     for (motion, pose, s) in matched {
         if recorder.steps % recorder.every == recorder.every - 1 {
             aligned.ticks.push(motion.header.tick);
@@ -488,7 +511,7 @@ pub fn run(
     let ticks = (duration_s / tick_period_s).round() as u64;
     let mut recorder = if options.record {
         let every = ticks.div_ceil(options.max_recorded_samples.max(1) as u64);
-        Some(Recorder::new(config, options, every)?)
+        Some(Recorder::new(config, options, every, ticks)?)
     } else {
         None
     };
