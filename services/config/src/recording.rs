@@ -1,7 +1,8 @@
 //! `[recording]`: the run's MCAP recording (every sample of every service, by the
 //! `recorder` side process) and the live view (a Foxglove WebSocket server, `efds-live`).
 //! Both are side processes off the 1 ms path: they poll passive subscribers on their own
-//! clock, and their failure never stops or slows the pipeline.
+//! clock, and their failure never stops or holds up the pipeline (running, they cost it a
+//! few microseconds of the median: docs/recording.md).
 
 use crate::section::config_section;
 use crate::ConfigError;
