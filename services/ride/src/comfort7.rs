@@ -123,6 +123,22 @@ impl ComfortParams {
         [front, rear, front, rear]
     }
 
+    /// Unloaded suspension spring lengths l0_A,i = m_Ai·g/k_A + (z_A0 − z_R0), m: the car
+    /// rests level at the printed heights (module docs).
+    pub fn spring_free_lengths_m(&self) -> [f64; 4] {
+        self.corner_body_mass_kg().map(|m| {
+            m * GRAVITY_M_S2 / self.spring_n_m
+                + (self.attachment_height_m - self.wheel_centre_height_m)
+        })
+    }
+
+    /// Unloaded tyre lengths l0_R,i = (m_R + m_Ai)·g/k_R + (z_R0 − z_q0), m (z_q0 = 0).
+    pub fn tyre_free_lengths_m(&self) -> [f64; 4] {
+        self.corner_body_mass_kg().map(|m| {
+            (self.wheel_mass_kg + m) * GRAVITY_M_S2 / self.tyre_n_m + self.wheel_centre_height_m
+        })
+    }
+
     /// Distance behind the front axle of each wheel, m (0 front, wheelbase rear).
     fn corner_lag_m(&self) -> [f64; 4] {
         let wheelbase = self.wheelbase_m();
@@ -161,6 +177,38 @@ pub struct SeatPointMotion {
     pub acceleration_m_s2: f64,
 }
 
+/// Where a corner's suspension attachment is for the body at heave z_v, roll φ_v and pitch
+/// θ_v (and their rates), with its lever arms ∂z_A/∂φ and ∂z_A/∂θ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CornerAttachment {
+    /// Height z_A, m.
+    pub height_m: f64,
+    /// Its rate ż_A, m/s.
+    pub rate_m_s: f64,
+    /// ∂z_A/∂φ, m/rad: the roll moment of a vertical force at the corner per newton.
+    pub lever_roll_m: f64,
+    /// ∂z_A/∂θ, m/rad: the pitch moment per newton.
+    pub lever_pitch_m: f64,
+}
+
+impl CornerAttachment {
+    /// The attachment at (r_x, r_y) from the centre of gravity for body positions
+    /// `[z_v, φ_v, θ_v]` and rates (eq. 3.68 with r_z0 = 0).
+    #[inline]
+    pub fn of(body: [f64; 3], body_rate: [f64; 3], r_x: f64, r_y: f64) -> Self {
+        let (sin_roll, cos_roll) = body[1].sin_cos();
+        let (sin_pitch, cos_pitch) = body[2].sin_cos();
+        let lever_roll_m = cos_roll * cos_pitch * r_y;
+        let lever_pitch_m = -cos_pitch * r_x - sin_roll * sin_pitch * r_y;
+        Self {
+            height_m: body[0] - sin_pitch * r_x + sin_roll * cos_pitch * r_y,
+            rate_m_s: body_rate[0] + lever_roll_m * body_rate[1] + lever_pitch_m * body_rate[2],
+            lever_roll_m,
+            lever_pitch_m,
+        }
+    }
+}
+
 /// The seven-DOF body.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ComfortModel {
@@ -178,15 +226,8 @@ pub struct ComfortModel {
 impl ComfortModel {
     /// At rest on a flat road at height 0.
     pub fn new(params: ComfortParams) -> Self {
-        let corner_mass_kg = params.corner_body_mass_kg();
-        let spring_free_length_m = corner_mass_kg.map(|m| {
-            m * GRAVITY_M_S2 / params.spring_n_m
-                + (params.attachment_height_m - params.wheel_centre_height_m)
-        });
-        let tyre_free_length_m = corner_mass_kg.map(|m| {
-            (params.wheel_mass_kg + m) * GRAVITY_M_S2 / params.tyre_n_m
-                + params.wheel_centre_height_m
-        });
+        let spring_free_length_m = params.spring_free_lengths_m();
+        let tyre_free_length_m = params.tyre_free_lengths_m();
         let z_r = params.wheel_centre_height_m;
         let state = ComfortState {
             position: [params.attachment_height_m, 0.0, 0.0, z_r, z_r, z_r, z_r],
@@ -297,8 +338,6 @@ impl ComfortModel {
         let p = &self.params;
         let q = &state.position;
         let qd = &state.velocity;
-        let (sin_roll, cos_roll) = q[1].sin_cos();
-        let (sin_pitch, cos_pitch) = q[2].sin_cos();
         let mut heave_force_n = -p.body_mass_kg * GRAVITY_M_S2;
         let mut roll_moment_nm = 0.0;
         let mut pitch_moment_nm = 0.0;
@@ -309,10 +348,9 @@ impl ComfortModel {
         let mut tyres = [0.0; 4];
         for i in 0..4 {
             let (r_x, r_y) = self.corners_m[i];
-            let lever_roll = cos_roll * cos_pitch * r_y;
-            let lever_pitch = -cos_pitch * r_x - sin_roll * sin_pitch * r_y;
-            let z_a = q[0] - sin_pitch * r_x + sin_roll * cos_pitch * r_y;
-            let zd_a = qd[0] + lever_roll * qd[1] + lever_pitch * qd[2];
+            let corner = CornerAttachment::of([q[0], q[1], q[2]], [qd[0], qd[1], qd[2]], r_x, r_y);
+            let (lever_roll, lever_pitch) = (corner.lever_roll_m, corner.lever_pitch_m);
+            let (z_a, zd_a) = (corner.height_m, corner.rate_m_s);
             let (z_r, zd_r) = (q[3 + i], qd[3 + i]);
             let suspension_n = p.spring_n_m * (self.spring_free_length_m[i] - (z_a - z_r))
                 + p.damper_n_s_m * (zd_r - zd_a);

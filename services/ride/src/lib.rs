@@ -13,6 +13,8 @@
 //! - [`quarter_car`]: the quarter car of eq. 3.27–3.28.
 //! - [`comfort7`]: the seven-DOF body of eq. 3.57–3.60, with the driver's seat point.
 //! - [`human`]: the seated human of ISO 5982 (eq. 3.53–3.56), driven by the seat.
+//! - [`inverse4post`]: the inverse comfort model of the four-post rig (eq. 3.66–3.70): the
+//!   post heights under the wheels for a wanted body motion.
 //! - [`vibration`]: the vibration level in pal and vibrar (eq. 3.17–3.19), DIN 4150.
 //! - [`spectrum`]: Welch PSD estimates.
 //!
@@ -22,6 +24,7 @@
 
 pub mod comfort7;
 pub mod human;
+pub mod inverse4post;
 pub mod quarter_car;
 pub mod road;
 pub mod spectrum;

@@ -1,10 +1,12 @@
 //! The hot-loop calls allocate nothing: a counting global allocator watches
-//! `RoadSurface::height_m` and one step of each model after everything is built.
+//! `RoadSurface::height_m` and one step of each model (the inverse four-post model too)
+//! after everything is built.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
 use efds_ride::comfort7::{ComfortModel, ComfortParams};
 use efds_ride::human::{HumanParams, SeatMotion, SeatedHuman};
+use efds_ride::inverse4post::{BodyMotion, InverseComfort};
 use efds_ride::quarter_car::{QuarterCar, QuarterCarParams};
 use efds_ride::road::{IsoProfileSpec, IsoRoad, Road, RoadClass, RoadProfile, SinusoidalObstacle};
 use efds_ride::surface::{RoadSurface, RoadTrack};
@@ -65,6 +67,7 @@ fn height_and_model_steps_allocate_nothing() {
     let mut quarter_car = QuarterCar::new(QuarterCarParams::default());
     let mut body = ComfortModel::new(ComfortParams::default());
     let mut human = SeatedHuman::new(HumanParams::default());
+    let mut inverse = InverseComfort::new(ComfortParams::default()).expect("inverse model");
 
     let before = ALLOCATIONS.with(std::cell::Cell::get);
     let (speed_m_s, dt_s) = (20.0, 0.001);
@@ -87,6 +90,22 @@ fn height_and_model_steps_allocate_nothing() {
         };
         human.step(seat_before, seat_now, dt_s);
         seat_before = seat_now;
+        let state = body.state();
+        let posts = inverse
+            .step(
+                &BodyMotion {
+                    position: [body.heave_m(), body.roll_rad(), body.pitch_rad()],
+                    velocity: [state.velocity[0], state.velocity[1], state.velocity[2]],
+                    acceleration: [
+                        body.acceleration()[0],
+                        body.acceleration()[1],
+                        body.acceleration()[2],
+                    ],
+                },
+                dt_s,
+            )
+            .expect("inverse step");
+        checksum += posts[0];
     }
     let after = ALLOCATIONS.with(std::cell::Cell::get);
     assert!(checksum.is_finite() && human.head_acceleration_m_s2().is_finite());
