@@ -24,6 +24,7 @@
 
 pub mod comfort7;
 pub mod human;
+pub mod hydraulic;
 pub mod inverse4post;
 pub mod quarter_car;
 pub mod road;

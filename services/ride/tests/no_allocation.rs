@@ -6,6 +6,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 
 use efds_ride::comfort7::{ComfortModel, ComfortParams};
 use efds_ride::human::{HumanParams, SeatMotion, SeatedHuman};
+use efds_ride::hydraulic::{PostActuator, PostActuatorParams};
 use efds_ride::inverse4post::{BodyMotion, InverseComfort};
 use efds_ride::quarter_car::{QuarterCar, QuarterCarParams};
 use efds_ride::road::{IsoProfileSpec, IsoRoad, Road, RoadClass, RoadProfile, SinusoidalObstacle};
@@ -68,6 +69,7 @@ fn height_and_model_steps_allocate_nothing() {
     let mut body = ComfortModel::new(ComfortParams::default());
     let mut human = SeatedHuman::new(HumanParams::default());
     let mut inverse = InverseComfort::new(ComfortParams::default()).expect("inverse model");
+    let mut post = PostActuator::carrying(PostActuatorParams::default(), 340.0);
 
     let before = ALLOCATIONS.with(std::cell::Cell::get);
     let (speed_m_s, dt_s) = (20.0, 0.001);
@@ -106,6 +108,8 @@ fn height_and_model_steps_allocate_nothing() {
             )
             .expect("inverse step");
         checksum += posts[0];
+        post.step(posts[0], dt_s);
+        checksum += post.position_m();
     }
     let after = ALLOCATIONS.with(std::cell::Cell::get);
     assert!(checksum.is_finite() && human.head_acceleration_m_s2().is_finite());
