@@ -88,6 +88,14 @@ pub struct PostActuatorParams {
     pub ki_v_per_m_s: f64,
     /// Valve command limit, V (±1 V).
     pub command_limit_v: f64,
+    /// The data sheet's no-load piston speeds with the valve fully open, m/s: pushing
+    /// (extending) and pulling (retracting). The orifices are solved from them.
+    pub no_load_speed_m_s: [f64; 2],
+    /// Velocity feed-forward (0: off, the dissertation's loop; 1: the model's inverse):
+    /// the valve opening that gives the wanted velocity with no load,
+    /// `u_ff = gain·ẋ_wanted / v_max` (v_max of the direction), added to the PI command
+    /// before the ±1 V limit. ẋ_wanted is the difference of the wanted positions.
+    pub velocity_feedforward_gain: f64,
     /// Below this pressure difference the orifice root is linear, Pa.
     pub root_regularisation_pa: f64,
     /// The speed scale of the smooth signs, m/s (normalised/s for the spool).
@@ -113,8 +121,9 @@ fn orifice_for_speed(
 impl Default for PostActuatorParams {
     fn default() -> Self {
         let (piston, annulus, supply) = (3.12e-3, 2.5e-3, 160e5);
-        let extend = orifice_for_speed(piston, annulus, 0.21, supply);
-        let retract = orifice_for_speed(annulus, piston, 0.26, supply);
+        let no_load_speed_m_s = [0.21, 0.26];
+        let extend = orifice_for_speed(piston, annulus, no_load_speed_m_s[0], supply);
+        let retract = orifice_for_speed(annulus, piston, no_load_speed_m_s[1], supply);
         Self {
             piston_area_m2: piston,
             annulus_area_m2: annulus,
@@ -141,6 +150,8 @@ impl Default for PostActuatorParams {
             kp_v_per_m: 24.0,
             ki_v_per_m_s: 6.0,
             command_limit_v: 1.0,
+            no_load_speed_m_s,
+            velocity_feedforward_gain: 0.0,
             root_regularisation_pa: 1e5,
             sign_scale: 1e-3,
             substep_s: 1e-4,
@@ -172,6 +183,7 @@ pub struct PostActuator {
     command_v: f64,
     load_n: f64,
     saturated_steps: u64,
+    last_wanted_m: Option<f64>,
 }
 
 impl PostActuator {
@@ -188,6 +200,7 @@ impl PostActuator {
             command_v: 0.0,
             load_n,
             saturated_steps: 0,
+            last_wanted_m: None,
         }
     }
 
@@ -282,12 +295,26 @@ impl PostActuator {
     }
 
     /// One controller period of `dt_s` towards the wanted position `wanted_m` (from
-    /// mid-stroke, up): the PI command (saturated, the integral held while saturated),
-    /// then the plant over the period in sub-steps.
+    /// mid-stroke, up): the PI command plus the velocity feed-forward (saturated, the
+    /// integral held while saturated), then the plant over the period in sub-steps.
     pub fn step(&mut self, wanted_m: f64, dt_s: f64) {
         let p = self.params;
         let error_m = wanted_m - self.state[0];
-        let unlimited = p.kp_v_per_m * error_m + self.integral_v + p.ki_v_per_m_s * error_m * dt_s;
+        let wanted_velocity = self
+            .last_wanted_m
+            .map_or(0.0, |last| (wanted_m - last) / dt_s);
+        self.last_wanted_m = Some(wanted_m);
+        let v_max = if wanted_velocity >= 0.0 {
+            p.no_load_speed_m_s[0]
+        } else {
+            p.no_load_speed_m_s[1]
+        };
+        let feedforward_v =
+            p.velocity_feedforward_gain * wanted_velocity / v_max / p.valve_gain_per_v;
+        let unlimited = p.kp_v_per_m * error_m
+            + self.integral_v
+            + p.ki_v_per_m_s * error_m * dt_s
+            + feedforward_v;
         let command = unlimited.clamp(-p.command_limit_v, p.command_limit_v);
         if command == unlimited {
             self.integral_v += p.ki_v_per_m_s * error_m * dt_s;

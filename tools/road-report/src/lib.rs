@@ -20,6 +20,7 @@
 //! the run if shorter. The vibration level sums the spectrum's intensity over 0.5–80 Hz
 //! (efds_ride::vibration).
 
+pub mod bode;
 pub mod plot;
 
 use std::io::Write;

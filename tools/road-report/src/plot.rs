@@ -36,7 +36,8 @@ pub enum PlotError {
     },
 }
 
-fn register_font() -> bool {
+/// Register the first font of [`FONT_PATHS`] once; false when none is there.
+pub fn register_font() -> bool {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     *REGISTERED.get_or_init(|| {
         FONT_PATHS.iter().any(|path| {
@@ -48,7 +49,7 @@ fn register_font() -> bool {
     })
 }
 
-const COLOURS: [RGBColor; 3] = [
+pub const COLOURS: [RGBColor; 3] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),

@@ -106,3 +106,54 @@ fn manoeuvre_amplitudes_fall_short_and_lag() {
         post.position_m()
     );
 }
+
+/// The frequency where the small-signal gain first falls below −3 dB (log-interpolated),
+/// scanning 0.1–30 Hz.
+fn minus_3_db_hz(params: PostActuatorParams) -> Option<f64> {
+    let half_power = std::f64::consts::FRAC_1_SQRT_2;
+    let mut previous: Option<(f64, f64)> = None;
+    for k in 0..=30 {
+        let frequency_hz = 0.1 * 10f64.powf(k as f64 / 12.0);
+        let (gain, _) = sine_response(params, CORNER_LOAD_N, 0.005, frequency_hz);
+        if let Some((f0, g0)) = previous {
+            if g0 >= half_power && gain < half_power {
+                let s = (g0 - half_power) / (g0 - gain);
+                return Some(f0 * (frequency_hz / f0).powf(s));
+            }
+        }
+        previous = Some((frequency_hz, gain));
+    }
+    None
+}
+
+/// Velocity feed-forward (the valve opening the wanted velocity needs): the small-signal
+/// −3 dB point moves from about 1 Hz to beyond 3 Hz and the lag at 1 Hz falls below a
+/// third; manoeuvre amplitudes stay bound by the valve's speed (100 mm at 1 Hz wants
+/// 0.63 m/s, the valve gives 0.21), so they gain little.
+#[test]
+fn velocity_feedforward_raises_the_small_signal_bandwidth_but_not_the_speed_limit() {
+    let plain = PostActuatorParams::default();
+    let compensated = PostActuatorParams {
+        velocity_feedforward_gain: 1.0,
+        ..plain
+    };
+    let f_plain = minus_3_db_hz(plain).expect("plain -3 dB");
+    let f_ff = minus_3_db_hz(compensated).unwrap_or(f64::INFINITY);
+    let lag = |params| {
+        let (_, phase) = sine_response(params, CORNER_LOAD_N, 0.005, 1.0);
+        -phase / (2.0 * std::f64::consts::PI)
+    };
+    let (lag_plain, lag_ff) = (lag(plain), lag(compensated));
+    let (big_plain, _) = sine_response(plain, CORNER_LOAD_N, 0.1, 1.0);
+    let (big_ff, _) = sine_response(compensated, CORNER_LOAD_N, 0.1, 1.0);
+    println!(
+        "-3 dB: {f_plain:.2} Hz plain, {f_ff:.2} Hz with feed-forward; 5 mm at 1 Hz lag {lag_plain:.3} s -> {lag_ff:.3} s; 100 mm at 1 Hz gain {big_plain:.3} -> {big_ff:.3}"
+    );
+    assert!(f_ff > 3.0 * f_plain, "{f_plain} -> {f_ff} Hz");
+    assert!(lag_ff < lag_plain / 3.0, "{lag_plain} -> {lag_ff} s");
+    let speed_bound = 0.21 / (2.0 * std::f64::consts::PI * 1.0 * 0.1);
+    assert!(
+        big_ff < 1.5 * speed_bound,
+        "{big_ff} against the speed bound {speed_bound}"
+    );
+}
