@@ -14,6 +14,14 @@
 //! give; the quarter car of Table 3.8 on the left track is reported alongside as the
 //! textbook reference. "Head" is the head mass of the seated human driven by that seat.
 //!
+//! With a rig (`RideOptions::rig`), the same road is also played through the four-post rig
+//! (docs/four-post-rig.md): the body motion the car has on the road is the wanted motion of
+//! the inverse comfort model (efds_ride::inverse4post), its four post heights go to four
+//! hydraulic posts (efds_ride::hydraulic, each carrying its corner's static weight, with or
+//! without velocity feed-forward), and a second seven-DOF body stands on the posts'
+//! achieved heights, with its own seat and seated human: seat and head on the rig against
+//! seat and head on the road.
+//!
 //! The run: 5 s of warm-up on the road before the recorded window (so that the start from
 //! rest has died out; the profile is used without fade-in), then `duration_s` at the 1 ms
 //! model step. Spectra are Welch estimates with 10 s segments (0.1 Hz bins), or an eighth of
@@ -28,6 +36,8 @@ use std::path::Path;
 
 use efds_ride::comfort7::{ComfortModel, ComfortParams};
 use efds_ride::human::{HumanParams, SeatMotion, SeatedHuman};
+use efds_ride::hydraulic::{PostActuator, PostActuatorParams};
+use efds_ride::inverse4post::{BodyMotion, InverseComfort};
 use efds_ride::quarter_car::{QuarterCar, QuarterCarParams};
 use efds_ride::road::{
     IsoProfileSpec, IsoRoad, RoadClass, RoadError, REFERENCE_SPATIAL_FREQUENCY_CYC_M,
@@ -75,6 +85,19 @@ pub enum ReportError {
     },
 }
 
+/// Whether the road is also played through the four-post rig.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RigMode {
+    /// The road model only.
+    #[default]
+    Off,
+    /// The rig's posts in their PI loops, as the dissertation built them.
+    Posts,
+    /// The posts with velocity feed-forward.
+    PostsFeedforward,
+}
+
 /// What to simulate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RideOptions {
@@ -86,6 +109,8 @@ pub struct RideOptions {
     pub duration_s: f64,
     /// Seed of the profile.
     pub seed: u64,
+    /// Also through the four-post rig.
+    pub rig: RigMode,
 }
 
 impl RideOptions {
@@ -126,6 +151,98 @@ pub struct RideRun {
     pub head_m_s2: Vec<f64>,
     /// Quarter-car body acceleration (left track), m/s².
     pub quarter_car_m_s2: Vec<f64>,
+    /// On the rig (empty without one): seat-point vertical acceleration, m/s².
+    pub rig_seat_m_s2: Vec<f64>,
+    /// On the rig: head vertical acceleration, m/s².
+    pub rig_head_m_s2: Vec<f64>,
+    /// On the rig, over the window: the largest |wanted − achieved| post height, m.
+    pub rig_post_error_max_m: f64,
+    /// On the rig: controller steps of any post at the ±1 V limit (warm-up included).
+    pub rig_saturated_steps: u64,
+    /// On the rig: steps whose wanted motion would lift a wheel off its post.
+    pub rig_lift_off_steps: u64,
+}
+
+/// The four-post rig under the road model's car: inverse model, posts, the car on them.
+struct RigChain {
+    inverse: InverseComfort,
+    posts: [PostActuator; 4],
+    body: ComfortModel,
+    human: SeatedHuman,
+    seat_before: SeatMotion,
+    achieved_m: [f64; 4],
+}
+
+impl RigChain {
+    fn new(mode: RigMode) -> Option<Self> {
+        let params = ComfortParams::default();
+        let post_params = PostActuatorParams {
+            velocity_feedforward_gain: if mode == RigMode::PostsFeedforward {
+                1.0
+            } else {
+                0.0
+            },
+            ..PostActuatorParams::default()
+        };
+        let corner_kg = params.corner_body_mass_kg();
+        let inverse = match mode {
+            RigMode::Off => return None,
+            _ => InverseComfort::new(params).ok()?,
+        };
+        Some(Self {
+            inverse,
+            posts: std::array::from_fn(|i| {
+                PostActuator::carrying(post_params, corner_kg[i] + params.wheel_mass_kg)
+            }),
+            body: ComfortModel::new(params),
+            human: SeatedHuman::new(HumanParams::default()),
+            seat_before: SeatMotion::default(),
+            achieved_m: [0.0; 4],
+        })
+    }
+
+    /// One step: the road car's motion wanted of the rig car. Returns the largest
+    /// |wanted − achieved| post height of the step.
+    fn step(&mut self, road_car: &ComfortModel) -> f64 {
+        let state = road_car.state();
+        let acceleration = road_car.acceleration();
+        let wanted = BodyMotion {
+            position: [
+                road_car.heave_m(),
+                road_car.roll_rad(),
+                road_car.pitch_rad(),
+            ],
+            velocity: [state.velocity[0], state.velocity[1], state.velocity[2]],
+            acceleration: [acceleration[0], acceleration[1], acceleration[2]],
+        };
+        // STEP_S is positive: the only error of a step cannot occur.
+        let wanted_posts = self
+            .inverse
+            .step(&wanted, STEP_S)
+            .unwrap_or(self.achieved_m);
+        let before = self.achieved_m;
+        let mut error_m: f64 = 0.0;
+        for (i, post) in self.posts.iter_mut().enumerate() {
+            post.step(wanted_posts[i], STEP_S);
+            self.achieved_m[i] = post.position_m();
+            error_m = error_m.max((wanted_posts[i] - self.achieved_m[i]).abs());
+        }
+        let middle: [f64; 4] = std::array::from_fn(|i| 0.5 * (before[i] + self.achieved_m[i]));
+        self.body
+            .step_with_road(before, middle, self.achieved_m, STEP_S);
+        let seat = self.body.seat();
+        let seat_now = SeatMotion {
+            displacement_m: seat.displacement_m,
+            velocity_m_s: seat.velocity_m_s,
+        };
+        self.human.step(self.seat_before, seat_now, STEP_S);
+        self.seat_before = seat_now;
+        error_m
+    }
+
+    fn saturated_steps(&self) -> u64 {
+        self.posts.iter().map(PostActuator::saturated_steps).sum()
+    }
 }
 
 /// Build the profile of `options` (no fade-in: the warm-up covers the start).
@@ -159,6 +276,11 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> RideRun {
     ] {
         series.reserve(steps + 1);
     }
+    let mut rig = RigChain::new(options.rig);
+    if rig.is_some() {
+        run.rig_seat_m_s2.reserve(steps + 1);
+        run.rig_head_m_s2.reserve(steps + 1);
+    }
     let mut seat_before = SeatMotion::default();
     // Step j goes from x(j) to x(j + 1), x(j) = u·j·dt; the window starts at j = 0.
     for k in 0..warm_up_steps + steps {
@@ -178,7 +300,13 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> RideRun {
             road.height_m(RoadTrack::Left, x_next_m),
             STEP_S,
         );
+        let rig_error_m = rig.as_mut().map(|rig| rig.step(&body));
         if k + 1 >= warm_up_steps {
+            if let (Some(rig), Some(error_m)) = (rig.as_ref(), rig_error_m) {
+                run.rig_seat_m_s2.push(rig.body.seat().acceleration_m_s2);
+                run.rig_head_m_s2.push(rig.human.head_acceleration_m_s2());
+                run.rig_post_error_max_m = run.rig_post_error_max_m.max(error_m);
+            }
             let t_s = (j + 1.0) * STEP_S;
             run.t_s.push(t_s);
             run.x_m.push(x_next_m);
@@ -190,6 +318,10 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> RideRun {
             run.quarter_car_m_s2
                 .push(quarter_car.body_acceleration_m_s2());
         }
+    }
+    if let Some(rig) = &rig {
+        run.rig_saturated_steps = rig.saturated_steps();
+        run.rig_lift_off_steps = rig.inverse.lift_off_steps();
     }
     run
 }
@@ -262,6 +394,30 @@ pub struct Report {
     pub head: AccelerationSummary,
     /// Quarter-car body (reference).
     pub quarter_car_body: AccelerationSummary,
+    /// The same road through the four-post rig, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig: Option<RigReport>,
+}
+
+/// Seat and head on the four-post rig, against the road model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RigReport {
+    /// Which rig.
+    pub mode: RigMode,
+    /// Seat point on the car on the posts.
+    pub seat: AccelerationSummary,
+    /// Head of the seated human on that seat.
+    pub head: AccelerationSummary,
+    /// Seat rms on the rig / on the road.
+    pub seat_rms_ratio: f64,
+    /// Head rms on the rig / on the road.
+    pub head_rms_ratio: f64,
+    /// The largest |wanted − achieved| post height over the window, m.
+    pub post_error_max_m: f64,
+    /// Controller steps of any post at the ±1 V limit.
+    pub saturated_steps: u64,
+    /// Steps whose wanted motion would lift a wheel off its post.
+    pub lift_off_steps: u64,
 }
 
 /// Spectra of a run: seat, head, quarter car (time, Hz) and the road (space, cycles/m).
@@ -275,6 +431,8 @@ pub struct RunSpectra {
     pub quarter_car: Spectrum,
     /// Left track in space.
     pub road: Spectrum,
+    /// Seat and head on the rig, when there is one.
+    pub rig: Option<(Spectrum, Spectrum)>,
 }
 
 fn rms(values: &[f64]) -> f64 {
@@ -297,11 +455,20 @@ pub fn spectra(run: &RideRun, speed_m_s: f64) -> Result<RunSpectra, ReportError>
         psd: road_time.psd.iter().map(|p| p * speed_m_s).collect(),
         segments: road_time.segments,
     };
+    let rig = if run.rig_seat_m_s2.is_empty() {
+        None
+    } else {
+        Some((
+            welch(&run.rig_seat_m_s2, fs, segment)?,
+            welch(&run.rig_head_m_s2, fs, segment)?,
+        ))
+    };
     Ok(RunSpectra {
         seat,
         head,
         quarter_car,
         road,
+        rig,
     })
 }
 
@@ -352,6 +519,20 @@ pub fn report(options: &RideOptions, run: &RideRun, spectra: &RunSpectra) -> Rep
         seat: summary(&run.seat_m_s2, &spectra.seat),
         head: summary(&run.head_m_s2, &spectra.head),
         quarter_car_body: summary(&run.quarter_car_m_s2, &spectra.quarter_car),
+        rig: spectra.rig.as_ref().map(|(seat, head)| {
+            let seat = summary(&run.rig_seat_m_s2, seat);
+            let head = summary(&run.rig_head_m_s2, head);
+            RigReport {
+                mode: options.rig,
+                seat_rms_ratio: seat.rms_m_s2 / rms(&run.seat_m_s2).max(f64::MIN_POSITIVE),
+                head_rms_ratio: head.rms_m_s2 / rms(&run.head_m_s2).max(f64::MIN_POSITIVE),
+                seat,
+                head,
+                post_error_max_m: run.rig_post_error_max_m,
+                saturated_steps: run.rig_saturated_steps,
+                lift_off_steps: run.rig_lift_off_steps,
+            }
+        }),
     }
 }
 
@@ -390,11 +571,16 @@ pub fn text(report: &Report) -> String {
         road.slope,
         road.rms_height_m * 1000.0
     ));
-    for (name, s) in [
+    let mut rows = vec![
         ("seat (seven-DOF body at the seat)", &report.seat),
         ("head (ISO 5982 seated human)", &report.head),
         ("quarter-car body (reference)", &report.quarter_car_body),
-    ] {
+    ];
+    if let Some(rig) = &report.rig {
+        rows.push(("seat on the four-post rig", &rig.seat));
+        rows.push(("head on the four-post rig", &rig.head));
+    }
+    for (name, s) in rows {
         out.push_str(&format!(
             "{name}: vertical acceleration rms {:.3} m/s²; PSD peak {:.3e} (m/s²)²/Hz at {:.2} Hz; band rms",
             s.rms_m_s2, s.peak_psd_m2_s4_hz, s.peak_frequency_hz
@@ -408,6 +594,20 @@ pub fn text(report: &Report) -> String {
         out.push_str(&format!(
             " m/s²\n    vibration level {:.1} pal, {:.1} vibrar (z = {:.3} cm²/s³): {}\n",
             s.pal, s.vibrar, s.intensity_cm2_s3, s.din_4150
+        ));
+    }
+    if let Some(rig) = &report.rig {
+        out.push_str(&format!(
+            "four-post rig ({}): seat rms {:.0} % and head rms {:.0} % of the road's; posts up to {:.1} mm from the wanted height, {} controller steps at ±1 V, {} steps that would lift a wheel\n",
+            match rig.mode {
+                RigMode::PostsFeedforward => "posts with velocity feed-forward",
+                _ => "posts in their PI loops",
+            },
+            100.0 * rig.seat_rms_ratio,
+            100.0 * rig.head_rms_ratio,
+            rig.post_error_max_m * 1e3,
+            rig.saturated_steps,
+            rig.lift_off_steps
         ));
     }
     out
@@ -425,7 +625,57 @@ mod tests {
             speed_m_s: 20.0,
             duration_s: 20.0,
             seed: 4,
+            rig: RigMode::Off,
         }
+    }
+
+    /// Seat rms on the rig over seat rms on the road, and the posts' saturated steps.
+    fn rig_ratio(class: RoadClass, rig: RigMode) -> (f64, u64) {
+        let options = RideOptions {
+            rig,
+            ..options(class)
+        };
+        let road = road_of(&options).unwrap();
+        let run = simulate(&road, &options);
+        let spectra = spectra(&run, options.speed_m_s).unwrap();
+        let report = report(&options, &run, &spectra);
+        let rig_report = report.rig.clone().expect("a rig report");
+        assert_eq!(run.rig_seat_m_s2.len(), run.seat_m_s2.len());
+        assert_eq!(rig_report.lift_off_steps, 0);
+        println!("{}", text(&report));
+        (rig_report.seat_rms_ratio, rig_report.saturated_steps)
+    }
+
+    /// 20 m/s through the rig. The posts in their PI loops (≈ 1 Hz) reproduce well under
+    /// half of the seat's rms on any road (they cannot follow its content above their
+    /// bandwidth). With velocity feed-forward a smooth class A road comes through whole
+    /// (within 10 %), while on class C the valve saturates and the rig stays as far off
+    /// as without: the dissertation's "usable for slow road input", and what compensation
+    /// can and cannot do. Without a rig the report has none.
+    #[test]
+    fn the_rig_reproduces_the_seat_vibration_of_small_road_input_only_with_feed_forward() {
+        let (plain_a, saturated_plain) = rig_ratio(RoadClass::A, RigMode::Posts);
+        let (compensated_a, _) = rig_ratio(RoadClass::A, RigMode::PostsFeedforward);
+        let (compensated_c, saturated_c) = rig_ratio(RoadClass::C, RigMode::PostsFeedforward);
+        assert!(plain_a < 0.6, "class A plain {plain_a}");
+        assert_eq!(saturated_plain, 0);
+        assert!(
+            (compensated_a - 1.0).abs() < 0.1,
+            "class A with feed-forward {compensated_a}"
+        );
+        assert!(
+            compensated_c < 0.6,
+            "class C with feed-forward {compensated_c}"
+        );
+        assert!(saturated_c > 0);
+        let off = RideOptions {
+            duration_s: 10.0,
+            ..options(RoadClass::A)
+        };
+        let road = road_of(&off).unwrap();
+        let run = simulate(&road, &off);
+        let spectra = spectra(&run, off.speed_m_s).unwrap();
+        assert!(report(&off, &run, &spectra).rig.is_none() && run.rig_seat_m_s2.is_empty());
     }
 
     #[test]

@@ -12,7 +12,7 @@ use clap::Parser;
 use efds_ride::road::RoadClass;
 use efds_road_report::{
     plot::write_spectra_png, report, road_of, simulate, spectra, text, write_profile_csv,
-    RideOptions,
+    RideOptions, RigMode,
 };
 
 fn parse_class(value: &str) -> Result<RoadClass, String> {
@@ -46,6 +46,13 @@ struct Args {
     /// Print the report as JSON instead of text.
     #[arg(long)]
     json: bool,
+    /// Also play the road through the four-post rig (inverse comfort model, hydraulic
+    /// posts, the car on them): seat and head on the rig against the road's.
+    #[arg(long)]
+    rig: bool,
+    /// With --rig: the posts with velocity feed-forward.
+    #[arg(long, requires = "rig")]
+    rig_feedforward: bool,
 }
 
 fn run() -> anyhow::Result<()> {
@@ -55,6 +62,11 @@ fn run() -> anyhow::Result<()> {
         speed_m_s: args.speed_m_s,
         duration_s: args.duration_s,
         seed: args.seed,
+        rig: match (args.rig, args.rig_feedforward) {
+            (false, _) => RigMode::Off,
+            (true, false) => RigMode::Posts,
+            (true, true) => RigMode::PostsFeedforward,
+        },
     };
     options.validate()?;
     let road = road_of(&options).context("cannot build the road")?;
