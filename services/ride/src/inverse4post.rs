@@ -32,7 +32,7 @@
 
 use nalgebra::{Matrix4, Vector4};
 
-use crate::comfort7::{ComfortParams, CornerAttachment};
+use crate::comfort7::{ComfortModel, ComfortParams, CornerAttachment};
 use crate::GRAVITY_M_S2;
 
 /// The wanted body motion at one instant: `[heave from rest (m), roll φ_v (rad, right side
@@ -45,6 +45,20 @@ pub struct BodyMotion {
     pub velocity: [f64; 3],
     /// Their accelerations.
     pub acceleration: [f64; 3],
+}
+
+impl BodyMotion {
+    /// The body motion of a forward model at the end of its last step: what a rig standing
+    /// in for that car is asked to reproduce.
+    pub fn of(model: &ComfortModel) -> Self {
+        let velocity = &model.state().velocity;
+        let acceleration = model.acceleration();
+        Self {
+            position: [model.heave_m(), model.roll_rad(), model.pitch_rad()],
+            velocity: [velocity[0], velocity[1], velocity[2]],
+            acceleration: [acceleration[0], acceleration[1], acceleration[2]],
+        }
+    }
 }
 
 /// Why the inverse model cannot be built.

@@ -92,20 +92,8 @@ fn height_and_model_steps_allocate_nothing() {
         };
         human.step(seat_before, seat_now, dt_s);
         seat_before = seat_now;
-        let state = body.state();
         let posts = inverse
-            .step(
-                &BodyMotion {
-                    position: [body.heave_m(), body.roll_rad(), body.pitch_rad()],
-                    velocity: [state.velocity[0], state.velocity[1], state.velocity[2]],
-                    acceleration: [
-                        body.acceleration()[0],
-                        body.acceleration()[1],
-                        body.acceleration()[2],
-                    ],
-                },
-                dt_s,
-            )
+            .step(&BodyMotion::of(&body), dt_s)
             .expect("inverse step");
         checksum += posts[0];
         post.step(posts[0], dt_s);

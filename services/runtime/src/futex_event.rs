@@ -475,6 +475,39 @@ mod tests {
         assert!(median < Duration::from_millis(8), "median wait {median:?}");
     }
 
+    /// A notifier of iceoryx2's own socket event (the Python binding's, any `ipc::Service`
+    /// process) finds no socket at our listener: it connects to nothing, and our listener
+    /// is not woken (docs/python.md), while our own notifier still wakes it.
+    #[test]
+    fn a_socket_notifier_on_the_same_service_does_not_wake_a_futex_listener() {
+        let service_name = name("foreign-notifier");
+        let our_node = node::<Futex>();
+        let our_service = event(&our_node, &service_name);
+        let listener = our_service.listener_builder().create().unwrap();
+        let ipc_node = node::<ipc::Service>();
+        let ipc_service = event(&ipc_node, &service_name);
+        let socket_notifier = ipc_service.notifier_builder().create().unwrap();
+        for _ in 0..3 {
+            assert_eq!(
+                socket_notifier.notify().unwrap(),
+                0,
+                "no connection to a futex listener"
+            );
+        }
+        assert_eq!(
+            listener
+                .timed_wait(|_| {}, Duration::from_millis(5))
+                .unwrap(),
+            0
+        );
+        let our_notifier = our_service.notifier_builder().create().unwrap();
+        our_notifier.notify().unwrap();
+        assert_eq!(
+            listener.timed_wait(|_| {}, Duration::from_secs(5)).unwrap(),
+            1
+        );
+    }
+
     /// A listener of iceoryx2's own socket event on the same service is not touched by our
     /// notifier (its storage has no FUTEX_MAGIC), and still works with its own notifier.
     #[test]

@@ -619,9 +619,10 @@ impl<S: Carried> SampleSubscriber<S> {
     /// ([`crate::futex_event`]), honoured at sub-jiffy resolution. (The socket event's
     /// `Listener::timed_wait` set `SO_RCVTIMEO`, which the kernel counts in jiffies: a 1 ms
     /// timeout took 8–12 ms on this project's VM, HZ = 250.) A wake-up that brings no
-    /// notification — iceoryx2 marks a notify *notified* after its wake, so a listener that
-    /// preempted the notifier and already took the count finds that mark on its next wait —
-    /// waits again for what is left of the timeout.
+    /// notification waits again for what is left of the timeout: iceoryx2 marks an event
+    /// *notified* after its trigger, so a notify that lands while the listener drains has
+    /// its activation taken by that drain and leaves the mark for the next wait, which then
+    /// returns at once with nothing.
     pub fn wait(&self, timeout: Duration) -> Result<u64, PortError> {
         let deadline_ns = monotonic_ns().saturating_add(timeout.as_nanos() as u64);
         let mut remaining = timeout;

@@ -13,8 +13,6 @@
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
@@ -22,6 +20,7 @@ use efds_config::Config;
 use efds_runtime::apply_placement;
 use efds_runtime::clock::{monotonic_ns, PeriodicTimer};
 use efds_runtime::ports::{create_node, quiet_iceoryx2_logging, SampleService};
+use efds_runtime::signals::ShutdownFlag;
 use shared_types::{PlatformPose, Sample, SampleHeader, VehicleMotion};
 
 use crate::mode::ModeResult;
@@ -43,11 +42,7 @@ fn prefix_of(config: &Config) -> String {
 
 /// The echo process: answer every ping with a pong until the end tick or a signal.
 pub fn run_echo(config_path: &Path) -> anyhow::Result<()> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop))
-            .with_context(|| format!("cannot handle signal {signal}"))?;
-    }
+    let stop = ShutdownFlag::install().context("cannot handle SIGINT/SIGTERM")?;
     let config = Config::load(config_path).map_err(|err| anyhow::anyhow!("{err}"))?;
     if config.pipeline.lock_memory {
         efds_runtime::lock_memory("pingpong/echo");
@@ -60,7 +55,7 @@ pub fn run_echo(config_path: &Path) -> anyhow::Result<()> {
         SampleService::<VehicleMotion>::open_or_create(&node, prefix.as_str())?.subscriber()?;
     let mut pong =
         SampleService::<PlatformPose>::open_or_create(&node, prefix.as_str())?.publisher()?;
-    while !stop.load(Ordering::Relaxed) {
+    while !stop.requested() {
         ping.wait(ECHO_IDLE_WAIT)?;
         while let Some(sample) = ping.receive()? {
             let received_ns = monotonic_ns();

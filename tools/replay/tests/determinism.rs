@@ -2,31 +2,14 @@
 //! The replay tool: byte-identical traces for the same input, the columns users rely on,
 //! and a run that really moves the platform within its limits.
 
-use std::path::Path;
-use std::process::Command;
-
-fn run_replay(args: &[&str], out: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_replay"))
-        .args(args)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .expect("replay runs")
-}
-
-fn temp_dir(tag: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("efds-replay-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
+mod common;
 
 #[test]
 fn two_runs_give_byte_identical_traces() {
-    let dir = temp_dir("determinism");
+    let dir = common::temp_dir("test", "determinism");
     let (a, b) = (dir.join("a"), dir.join("b"));
     for out in [&a, &b] {
-        let output = run_replay(
+        let output = common::replay(
             &["--scenario", "double-lane-change", "--duration", "12"],
             out,
         );
@@ -48,8 +31,8 @@ fn two_runs_give_byte_identical_traces() {
 
 #[test]
 fn the_trace_has_the_documented_columns_and_moves_the_platform_within_limits() {
-    let dir = temp_dir("columns");
-    let output = run_replay(&["--scenario", "braking", "--duration", "25"], &dir);
+    let dir = common::temp_dir("test", "columns");
+    let output = common::replay(&["--scenario", "braking", "--duration", "25"], &dir);
     assert!(
         output.status.success(),
         "{}",
@@ -122,8 +105,8 @@ fn the_trace_has_the_documented_columns_and_moves_the_platform_within_limits() {
 
 #[test]
 fn an_unknown_scenario_is_named() {
-    let dir = temp_dir("unknown");
-    let output = run_replay(&["--scenario", "moon-landing", "--duration", "1"], &dir);
+    let dir = common::temp_dir("test", "unknown");
+    let output = common::replay(&["--scenario", "moon-landing", "--duration", "1"], &dir);
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("moon-landing"), "{stderr}");

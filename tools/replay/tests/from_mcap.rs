@@ -3,7 +3,9 @@
 //! gives the same cue as the same motion written as a CSV for `replay --motion`;
 //! undecodable samples are counted on stderr; bad files and flag clashes are refused.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::{Command, Output};
 
 use efds_recording::channels::RECORDED;
@@ -11,16 +13,6 @@ use efds_recording::write::{Recording, RunInfo};
 use shared_types::{SampleHeader, VehicleMotion};
 
 const G: f64 = 9.81;
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "efds-replay-from-mcap-{tag}-{}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
 
 fn replay(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_replay"))
@@ -159,7 +151,7 @@ fn assert_close(at: &str, a: &serde_json::Value, b: &serde_json::Value) {
 
 #[test]
 fn a_recorded_braking_gives_the_same_cue_as_its_csv() {
-    let dir = temp_dir("same");
+    let dir = common::temp_dir("from-mcap", "same");
     let samples = braking();
     let mcap = dir.join("braking.mcap");
     let csv = dir.join("braking.csv");
@@ -237,7 +229,7 @@ fn a_recorded_braking_gives_the_same_cue_as_its_csv() {
 
 #[test]
 fn bad_recordings_are_refused_naming_file_and_topic() {
-    let dir = temp_dir("bad");
+    let dir = common::temp_dir("from-mcap", "bad");
     let out = dir.join("out");
     let run = |mcap: &Path| {
         let output = replay(&[

@@ -3,26 +3,9 @@
 //! sample rate, resampled to the tick; trace, metrics.json and the PNG plots come out;
 //! a bad CSV is refused naming line and column.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
 const G: f64 = 9.81;
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("efds-replay-motion-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn replay(args: &[&str], out: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_replay"))
-        .args(args)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .expect("replay runs")
-}
 
 /// 100 Hz: standing still for 1 s, a 0.5 s ramp into a sustained 3 m/s² braking, 40 s.
 fn braking_csv() -> String {
@@ -39,12 +22,12 @@ fn braking_csv() -> String {
 
 #[test]
 fn recorded_braking_settles_at_the_tilt_angle_and_writes_metrics_and_plots() {
-    let dir = temp_dir("braking");
+    let dir = common::temp_dir("motion", "braking");
     let csv = dir.join("braking.csv");
     std::fs::write(&csv, braking_csv()).expect("csv");
     for mca in ["mca1", "mca2"] {
         let out = dir.join(mca);
-        let output = replay(
+        let output = common::replay(
             &["--motion", csv.to_str().expect("utf-8"), "--mca", mca],
             &out,
         );
@@ -106,14 +89,14 @@ fn recorded_braking_settles_at_the_tilt_angle_and_writes_metrics_and_plots() {
 
 #[test]
 fn a_bad_motion_csv_and_a_bad_mca_are_named() {
-    let dir = temp_dir("bad");
+    let dir = common::temp_dir("motion", "bad");
     let csv = dir.join("bad.csv");
     std::fs::write(
         &csv,
         "t_s,f_x_m_s2,f_y_m_s2,f_z_m_s2,roll_rate_rad_s,pitch_rate_rad_s,yaw_rate_rad_s\n0,0,0,9.81,0,0,0\n0.1,0,x1,9.81,0,0,0\n",
     )
     .expect("csv");
-    let output = replay(
+    let output = common::replay(
         &["--motion", csv.to_str().expect("utf-8")],
         &dir.join("out"),
     );
@@ -123,7 +106,7 @@ fn a_bad_motion_csv_and_a_bad_mca_are_named() {
         stderr.contains("line 3") && stderr.contains("f_y_m_s2") && stderr.contains("x1"),
         "{stderr}"
     );
-    let output = replay(
+    let output = common::replay(
         &["--scenario", "braking", "--duration", "1", "--mca", "mca3"],
         &dir.join("out"),
     );

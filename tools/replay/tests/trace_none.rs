@@ -4,28 +4,11 @@
 //! bad `--trace` is named. In the library, `TraceFormat::None` writes nothing and
 //! records and sums up the same run.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
 use efds_config::input::{InputSourceKind, Scenario};
 use efds_config::Config;
 use efds_replay::{run, MotionSource, ReplayOptions, TraceFormat};
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("efds-replay-trace-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
-}
-
-fn replay(args: &[&str], out: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_replay"))
-        .args(args)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .expect("replay runs")
-}
 
 /// The summary lines that do not depend on the outputs chosen: the platform and watchdog
 /// line and the cue-quality line without its path.
@@ -39,10 +22,10 @@ fn stable_lines(stdout: &[u8]) -> Vec<String> {
 
 #[test]
 fn without_the_csv_and_the_plots_the_metrics_are_byte_identical() {
-    let dir = temp_dir("cli");
+    let dir = common::temp_dir("trace", "cli");
     let (full, fast) = (dir.join("full"), dir.join("fast"));
     let scenario = ["--scenario", "double-lane-change", "--duration", "12"];
-    let with_csv = replay(&scenario, &full);
+    let with_csv = common::replay(&scenario, &full);
     assert!(
         with_csv.status.success(),
         "{}",
@@ -50,7 +33,7 @@ fn without_the_csv_and_the_plots_the_metrics_are_byte_identical() {
     );
     let mut args = scenario.to_vec();
     args.extend(["--trace", "none", "--no-plots"]);
-    let without = replay(&args, &fast);
+    let without = common::replay(&args, &fast);
     assert!(
         without.status.success(),
         "{}",
@@ -83,8 +66,8 @@ fn without_the_csv_and_the_plots_the_metrics_are_byte_identical() {
 
 #[test]
 fn an_unknown_trace_format_is_named_with_the_allowed_ones() {
-    let dir = temp_dir("bad");
-    let output = replay(
+    let dir = common::temp_dir("trace", "bad");
+    let output = common::replay(
         &["--scenario", "braking", "--duration", "1", "--trace", "bin"],
         &dir,
     );

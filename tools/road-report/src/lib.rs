@@ -37,7 +37,7 @@ use std::path::Path;
 use efds_ride::comfort7::{ComfortModel, ComfortParams};
 use efds_ride::human::{HumanParams, SeatMotion, SeatedHuman};
 use efds_ride::hydraulic::{PostActuator, PostActuatorParams};
-use efds_ride::inverse4post::{BodyMotion, InverseComfort};
+use efds_ride::inverse4post::{BodyMotion, InverseComfort, InverseError};
 use efds_ride::quarter_car::{QuarterCar, QuarterCarParams};
 use efds_ride::road::{
     IsoProfileSpec, IsoRoad, RoadClass, RoadError, REFERENCE_SPATIAL_FREQUENCY_CYC_M,
@@ -75,6 +75,9 @@ pub enum ReportError {
     /// A spectrum could not be estimated.
     #[error(transparent)]
     Spectrum(#[from] SpectrumError),
+    /// The four-post rig could not be built or stepped.
+    #[error("the four-post rig: {0}")]
+    Rig(#[from] InverseError),
     /// The profile CSV could not be written.
     #[error("cannot write the profile CSV {path}: {source}")]
     Csv {
@@ -174,7 +177,7 @@ struct RigChain {
 }
 
 impl RigChain {
-    fn new(mode: RigMode) -> Option<Self> {
+    fn new(mode: RigMode) -> Result<Option<Self>, ReportError> {
         let params = ComfortParams::default();
         let post_params = PostActuatorParams {
             velocity_feedforward_gain: if mode == RigMode::PostsFeedforward {
@@ -186,10 +189,10 @@ impl RigChain {
         };
         let corner_kg = params.corner_body_mass_kg();
         let inverse = match mode {
-            RigMode::Off => return None,
-            _ => InverseComfort::new(params).ok()?,
+            RigMode::Off => return Ok(None),
+            _ => InverseComfort::new(params)?,
         };
-        Some(Self {
+        Ok(Some(Self {
             inverse,
             posts: std::array::from_fn(|i| {
                 PostActuator::carrying(post_params, corner_kg[i] + params.wheel_mass_kg)
@@ -198,28 +201,13 @@ impl RigChain {
             human: SeatedHuman::new(HumanParams::default()),
             seat_before: SeatMotion::default(),
             achieved_m: [0.0; 4],
-        })
+        }))
     }
 
     /// One step: the road car's motion wanted of the rig car. Returns the largest
     /// |wanted − achieved| post height of the step.
-    fn step(&mut self, road_car: &ComfortModel) -> f64 {
-        let state = road_car.state();
-        let acceleration = road_car.acceleration();
-        let wanted = BodyMotion {
-            position: [
-                road_car.heave_m(),
-                road_car.roll_rad(),
-                road_car.pitch_rad(),
-            ],
-            velocity: [state.velocity[0], state.velocity[1], state.velocity[2]],
-            acceleration: [acceleration[0], acceleration[1], acceleration[2]],
-        };
-        // STEP_S is positive: the only error of a step cannot occur.
-        let wanted_posts = self
-            .inverse
-            .step(&wanted, STEP_S)
-            .unwrap_or(self.achieved_m);
+    fn step(&mut self, road_car: &ComfortModel) -> Result<f64, ReportError> {
+        let wanted_posts = self.inverse.step(&BodyMotion::of(road_car), STEP_S)?;
         let before = self.achieved_m;
         let mut error_m: f64 = 0.0;
         for (i, post) in self.posts.iter_mut().enumerate() {
@@ -237,7 +225,7 @@ impl RigChain {
         };
         self.human.step(self.seat_before, seat_now, STEP_S);
         self.seat_before = seat_now;
-        error_m
+        Ok(error_m)
     }
 
     fn saturated_steps(&self) -> u64 {
@@ -257,7 +245,7 @@ pub fn road_of(options: &RideOptions) -> Result<IsoRoad, ReportError> {
 }
 
 /// Drive the chain over `road` at the options' speed: warm-up, then the recorded window.
-pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> RideRun {
+pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> Result<RideRun, ReportError> {
     let speed = options.speed_m_s;
     let mut body = ComfortModel::new(ComfortParams::default());
     let mut human = SeatedHuman::new(HumanParams::default());
@@ -276,7 +264,7 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> RideRun {
     ] {
         series.reserve(steps + 1);
     }
-    let mut rig = RigChain::new(options.rig);
+    let mut rig = RigChain::new(options.rig)?;
     if rig.is_some() {
         run.rig_seat_m_s2.reserve(steps + 1);
         run.rig_head_m_s2.reserve(steps + 1);
@@ -300,7 +288,10 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> RideRun {
             road.height_m(RoadTrack::Left, x_next_m),
             STEP_S,
         );
-        let rig_error_m = rig.as_mut().map(|rig| rig.step(&body));
+        let rig_error_m = match rig.as_mut() {
+            Some(rig) => Some(rig.step(&body)?),
+            None => None,
+        };
         if k + 1 >= warm_up_steps {
             if let (Some(rig), Some(error_m)) = (rig.as_ref(), rig_error_m) {
                 run.rig_seat_m_s2.push(rig.body.seat().acceleration_m_s2);
@@ -323,7 +314,7 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> RideRun {
         run.rig_saturated_steps = rig.saturated_steps();
         run.rig_lift_off_steps = rig.inverse.lift_off_steps();
     }
-    run
+    Ok(run)
 }
 
 /// The rms of a band of a spectrum.
@@ -636,7 +627,7 @@ mod tests {
             ..options(class)
         };
         let road = road_of(&options).unwrap();
-        let run = simulate(&road, &options);
+        let run = simulate(&road, &options).unwrap();
         let spectra = spectra(&run, options.speed_m_s).unwrap();
         let report = report(&options, &run, &spectra);
         let rig_report = report.rig.clone().expect("a rig report");
@@ -673,7 +664,7 @@ mod tests {
             ..options(RoadClass::A)
         };
         let road = road_of(&off).unwrap();
-        let run = simulate(&road, &off);
+        let run = simulate(&road, &off).unwrap();
         let spectra = spectra(&run, off.speed_m_s).unwrap();
         assert!(report(&off, &run, &spectra).rig.is_none() && run.rig_seat_m_s2.is_empty());
     }
@@ -691,7 +682,7 @@ mod tests {
             .map(|class| {
                 let options = options(class);
                 let road = road_of(&options).unwrap();
-                let run = simulate(&road, &options);
+                let run = simulate(&road, &options).unwrap();
                 let spectra = spectra(&run, options.speed_m_s).unwrap();
                 let report = report(&options, &run, &spectra);
                 (run, report)
@@ -734,7 +725,7 @@ mod tests {
             ..options(RoadClass::D)
         };
         let road = road_of(&options).unwrap();
-        let run = simulate(&road, &options);
+        let run = simulate(&road, &options).unwrap();
         let dir = std::env::temp_dir().join(format!("road-report-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("profile.csv");

@@ -70,7 +70,7 @@ fn run() -> anyhow::Result<()> {
     };
     options.validate()?;
     let road = road_of(&options).context("cannot build the road")?;
-    let ride = simulate(&road, &options);
+    let ride = simulate(&road, &options)?;
     let spectra = spectra(&ride, options.speed_m_s)?;
     let report = report(&options, &ride, &spectra);
     if let Some(path) = &args.profile_csv {

@@ -26,17 +26,6 @@ fn sine_motion(axis: usize, amplitude: f64, frequency_hz: f64, ramp_s: f64, t: f
     motion
 }
 
-/// The forward model's body motion (heave from rest, roll, pitch) as a BodyMotion.
-fn body_of(model: &ComfortModel) -> BodyMotion {
-    let state = model.state();
-    let acceleration = model.acceleration();
-    BodyMotion {
-        position: [model.heave_m(), model.roll_rad(), model.pitch_rad()],
-        velocity: [state.velocity[0], state.velocity[1], state.velocity[2]],
-        acceleration: [acceleration[0], acceleration[1], acceleration[2]],
-    }
-}
-
 /// Drive the forward model with the posts the inverse model computes for `wanted(t)`
 /// over `duration_s`; returns (wanted, achieved) positions per tick.
 fn follow(
@@ -57,7 +46,7 @@ fn follow(
         forward.step_with_road(last_posts, middle, posts, DT_S);
         last_posts = posts;
         wanted_out.push(target.position);
-        achieved.push(body_of(&forward).position);
+        achieved.push(BodyMotion::of(&forward).position);
     }
     (wanted_out, achieved, inverse)
 }
@@ -153,7 +142,7 @@ fn the_body_motion_of_a_road_is_reproduced_through_the_posts() {
     let mut road_motion = Vec::with_capacity(steps);
     for k in 0..steps {
         on_road.step(&road, speed_m_s * k as f64 * DT_S, speed_m_s, DT_S);
-        road_motion.push(body_of(&on_road));
+        road_motion.push(BodyMotion::of(&on_road));
     }
     let (wanted, achieved, inverse) = follow(steps as f64 * DT_S, |t| {
         road_motion[((t / DT_S).round() as usize)
