@@ -15,6 +15,7 @@
 //! - [`human`]: the seated human of ISO 5982 (eq. 3.53–3.56), driven by the seat.
 //! - [`inverse4post`]: the inverse comfort model of the four-post rig (eq. 3.66–3.70): the
 //!   post heights under the wheels for a wanted body motion.
+//! - [`rig4post`]: the four-post rig as a plant: four hydraulic posts and the car on them.
 //! - [`vibration`]: the vibration level in pal and vibrar (eq. 3.17–3.19), DIN 4150.
 //! - [`spectrum`]: Welch PSD estimates.
 //!
@@ -27,6 +28,7 @@ pub mod human;
 pub mod hydraulic;
 pub mod inverse4post;
 pub mod quarter_car;
+pub mod rig4post;
 pub mod road;
 pub mod spectrum;
 pub mod surface;

@@ -36,9 +36,10 @@ use std::path::Path;
 
 use efds_ride::comfort7::{ComfortModel, ComfortParams};
 use efds_ride::human::{HumanParams, SeatMotion, SeatedHuman};
-use efds_ride::hydraulic::{PostActuator, PostActuatorParams};
+use efds_ride::hydraulic::PostActuatorParams;
 use efds_ride::inverse4post::{BodyMotion, InverseComfort, InverseError};
 use efds_ride::quarter_car::{QuarterCar, QuarterCarParams};
+use efds_ride::rig4post::FourPostRig;
 use efds_ride::road::{
     IsoProfileSpec, IsoRoad, RoadClass, RoadError, REFERENCE_SPATIAL_FREQUENCY_CYC_M,
 };
@@ -166,14 +167,13 @@ pub struct RideRun {
     pub rig_lift_off_steps: u64,
 }
 
-/// The four-post rig under the road model's car: inverse model, posts, the car on them.
+/// The four-post rig under the road model's car: inverse model, then the rig (posts and
+/// the car on them) with the seated human on its seat.
 struct RigChain {
     inverse: InverseComfort,
-    posts: [PostActuator; 4],
-    body: ComfortModel,
+    rig: FourPostRig,
     human: SeatedHuman,
     seat_before: SeatMotion,
-    achieved_m: [f64; 4],
 }
 
 impl RigChain {
@@ -187,38 +187,30 @@ impl RigChain {
             },
             ..PostActuatorParams::default()
         };
-        let corner_kg = params.corner_body_mass_kg();
         let inverse = match mode {
             RigMode::Off => return Ok(None),
             _ => InverseComfort::new(params)?,
         };
         Ok(Some(Self {
             inverse,
-            posts: std::array::from_fn(|i| {
-                PostActuator::carrying(post_params, corner_kg[i] + params.wheel_mass_kg)
-            }),
-            body: ComfortModel::new(params),
+            rig: FourPostRig::new(params, post_params),
             human: SeatedHuman::new(HumanParams::default()),
             seat_before: SeatMotion::default(),
-            achieved_m: [0.0; 4],
         }))
+    }
+
+    /// The rig's car.
+    fn body(&self) -> &ComfortModel {
+        self.rig.car()
     }
 
     /// One step: the road car's motion wanted of the rig car. Returns the largest
     /// |wanted − achieved| post height of the step.
     fn step(&mut self, road_car: &ComfortModel) -> Result<f64, ReportError> {
         let wanted_posts = self.inverse.step(&BodyMotion::of(road_car), STEP_S)?;
-        let before = self.achieved_m;
-        let mut error_m: f64 = 0.0;
-        for (i, post) in self.posts.iter_mut().enumerate() {
-            post.step(wanted_posts[i], STEP_S);
-            self.achieved_m[i] = post.position_m();
-            error_m = error_m.max((wanted_posts[i] - self.achieved_m[i]).abs());
-        }
-        let middle: [f64; 4] = std::array::from_fn(|i| 0.5 * (before[i] + self.achieved_m[i]));
-        self.body
-            .step_with_road(before, middle, self.achieved_m, STEP_S);
-        let seat = self.body.seat();
+        let achieved = self.rig.step(wanted_posts, STEP_S);
+        let error_m = (0..4).fold(0.0_f64, |e, i| e.max((wanted_posts[i] - achieved[i]).abs()));
+        let seat = self.rig.car().seat();
         let seat_now = SeatMotion {
             displacement_m: seat.displacement_m,
             velocity_m_s: seat.velocity_m_s,
@@ -229,7 +221,7 @@ impl RigChain {
     }
 
     fn saturated_steps(&self) -> u64 {
-        self.posts.iter().map(PostActuator::saturated_steps).sum()
+        self.rig.saturated_steps()
     }
 }
 
@@ -294,7 +286,7 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> Result<RideRun
         };
         if k + 1 >= warm_up_steps {
             if let (Some(rig), Some(error_m)) = (rig.as_ref(), rig_error_m) {
-                run.rig_seat_m_s2.push(rig.body.seat().acceleration_m_s2);
+                run.rig_seat_m_s2.push(rig.body().seat().acceleration_m_s2);
                 run.rig_head_m_s2.push(rig.human.head_acceleration_m_s2());
                 run.rig_post_error_max_m = run.rig_post_error_max_m.max(error_m);
             }
