@@ -9,7 +9,7 @@
 //! actuators 2 and 3 along x. The platform frame's origin is 0.6 m above the base frame's
 //! at neutral, where every leg is at mid-stroke (0.425 m + 0.175 m).
 //!
-//! The other mechanisms (psu3, spu3, spu4, stewart6) ship as example geometry files in
+//! The other mechanisms (psu3, spu3, spu4, stewart6, post4) ship as example geometry files in
 //! `config/rigs/`, whose `[platform]` table can replace this one.
 
 use serde::Deserialize;
@@ -31,16 +31,20 @@ pub enum Mechanism {
     Spu4,
     /// A 6-SPS Stewart hexapod.
     Stewart6,
+    /// The full-vehicle rig: a car standing with each wheel on a vertical hydraulic post
+    /// (1 front left, 2 rear left, 3 front right, 4 rear right; docs/four-post-rig.md).
+    Post4,
 }
 
 impl Mechanism {
     /// Every mechanism, in config-name order.
-    pub const ALL: [Mechanism; 5] = [
+    pub const ALL: [Mechanism; 6] = [
         Mechanism::Rps3,
         Mechanism::Psu3,
         Mechanism::Spu3,
         Mechanism::Spu4,
         Mechanism::Stewart6,
+        Mechanism::Post4,
     ];
 
     /// The config name.
@@ -51,6 +55,7 @@ impl Mechanism {
             Mechanism::Spu3 => "spu3",
             Mechanism::Spu4 => "spu4",
             Mechanism::Stewart6 => "stewart6",
+            Mechanism::Post4 => "post4",
         }
     }
 
@@ -58,7 +63,7 @@ impl Mechanism {
     pub fn actuator_count(self) -> usize {
         match self {
             Mechanism::Rps3 | Mechanism::Psu3 | Mechanism::Spu3 => 3,
-            Mechanism::Spu4 => 4,
+            Mechanism::Spu4 | Mechanism::Post4 => 4,
             Mechanism::Stewart6 => 6,
         }
     }
@@ -88,6 +93,11 @@ pub struct PlatformParams in "platform" |s| {
     /// Height of the platform frame's origin above the base frame's origin at the
     /// neutral pose (heave = 0), m.
     neutral_height_m: f64 = 0.6, above(0.0, 10.0);
+    /// post4 only: the corner frequency of the critically damped fourth-order low-pass
+    /// through which the wanted body motion passes before the inverse comfort model (whose
+    /// posts depend on the motion's fourth derivative), Hz: a step of the wanted tilt rate
+    /// is an impulse of torque, which the posts neither can nor should make.
+    post4_motion_filter_hz: f64 = 5.0, in_range(0.1, 100.0);
 }
 }
 
@@ -160,9 +170,38 @@ impl PlatformParams {
                 10.0,
             )?;
         }
-        check::all_finite("platform.passive_centre_m", &self.passive_centre_m)
+        check::all_finite("platform.passive_centre_m", &self.passive_centre_m)?;
+        if self.mechanism == Mechanism::Post4 {
+            self.check_posts_vertical()?;
+        }
+        Ok(())
+    }
+
+    /// post4: every post stands straight below its wheel's contact point at neutral (the
+    /// same x and y), which is what makes it a vertical post.
+    fn check_posts_vertical(&self) -> Result<(), ConfigError> {
+        for (index, (a, b)) in self
+            .base_joints_m
+            .iter()
+            .zip(&self.platform_joints_m)
+            .enumerate()
+        {
+            if (a[0] - b[0]).abs() > POST_ALIGNMENT_M || (a[1] - b[1]).abs() > POST_ALIGNMENT_M {
+                return Err(ConfigError::invalid(
+                    format!("platform.base_joints_m[{index}]"),
+                    format!("{a:?}"),
+                    format!(
+                        "the x and y of platform.platform_joints_m[{index}] = {b:?} (a post4 post stands straight below its wheel)"
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
+
+/// post4: how far (m) a post's x or y may differ from its wheel's.
+const POST_ALIGNMENT_M: f64 = 1e-6;
 
 #[cfg(test)]
 mod tests {
@@ -185,12 +224,40 @@ mod tests {
     }
 
     #[test]
+    fn a_post4_post_must_stand_below_its_wheel() {
+        let wheels = vec![
+            [1.11, 0.325, 0.0],
+            [-1.23, 0.325, 0.0],
+            [1.11, -0.325, 0.0],
+            [-1.23, -0.325, 0.0],
+        ];
+        let params = PlatformParams {
+            mechanism: Mechanism::Post4,
+            base_joints_m: wheels.iter().map(|w| [w[0], w[1], -0.4]).collect(),
+            platform_joints_m: wheels,
+            revolute_axes: Vec::new(),
+            leg_length_at_zero_stroke_m: vec![0.275; 4],
+            stroke_max_m: 0.25,
+            ..PlatformParams::default()
+        };
+        assert_eq!(params.validate().map_err(|e| e.to_string()), Ok(()));
+        let mut leaning = params.clone();
+        leaning.base_joints_m[2][1] = -0.33;
+        let err = leaning.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("platform.base_joints_m[2]") && err.contains("straight below"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn every_mechanism_is_accepted_with_its_joint_count() {
         for (mechanism, n) in [
             (Mechanism::Psu3, 3),
             (Mechanism::Spu3, 3),
             (Mechanism::Spu4, 4),
             (Mechanism::Stewart6, 6),
+            (Mechanism::Post4, 4),
         ] {
             let params = PlatformParams {
                 mechanism,

@@ -9,7 +9,8 @@
 //! x = y = 0 (and ψ = 0 for the 3-DOF ones), so those pose components are not degrees of
 //! freedom there. Legs: prismatic `q_i = |B_i − A_i|` (spu3, spu4, stewart6); vertical
 //! slider carrying a link of length l (psu3): `q_i = z_Bi − z_Ai − sqrt(l² − Δx² − Δy²)`,
-//! the carriage height above A_i.
+//! the carriage height above A_i; vertical post (post4): `q_i = z_Bi − z_Ai`, the height of the
+//! wheel's contact point, which slides on the post's top as the car tilts.
 
 use efds_config::platform::Mechanism;
 use efds_config::PlatformParams;
@@ -26,6 +27,9 @@ pub(crate) enum LegKind {
     Prismatic,
     /// A vertical slider at (x_Ai, y_Ai) carrying a fixed link to B_i, m.
     VerticalSlider { link_length_m: f64 },
+    /// A vertical post at (x_Ai, y_Ai) under a contact point B_i that rests on its top
+    /// (post4: a wheel on its post); the stroke is the height of B_i above A_i.
+    VerticalPost,
 }
 
 /// The geometry of one explicit-IK mechanism.
@@ -46,7 +50,7 @@ impl DirectGeometry {
     pub(crate) fn from_params(params: &PlatformParams) -> Self {
         let n = params.actuator_count().min(MAX_ACTUATORS);
         let centre = match params.mechanism {
-            Mechanism::Stewart6 | Mechanism::Rps3 => Vector3::zeros(),
+            Mechanism::Stewart6 | Mechanism::Rps3 | Mechanism::Post4 => Vector3::zeros(),
             Mechanism::Psu3 | Mechanism::Spu3 | Mechanism::Spu4 => {
                 Vector3::from(params.passive_centre_m)
             }
@@ -68,12 +72,12 @@ impl DirectGeometry {
             .map(|j| Vector3::from(*j).norm())
             .fold(params.neutral_height_m.max(1.0), f64::max);
         Self {
-            kind: if params.mechanism == Mechanism::Psu3 {
-                LegKind::VerticalSlider {
+            kind: match params.mechanism {
+                Mechanism::Psu3 => LegKind::VerticalSlider {
                     link_length_m: params.link_length_m,
-                }
-            } else {
-                LegKind::Prismatic
+                },
+                Mechanism::Post4 => LegKind::VerticalPost,
+                _ => LegKind::Prismatic,
             },
             actuator_count: n,
             base_joints_m,
@@ -118,6 +122,7 @@ impl DirectGeometry {
                     let w = w2.sqrt();
                     (d.z - w, Vector3::new(d.x / w, d.y / w, 1.0))
                 }
+                LegKind::VerticalPost => (d.z, Vector3::new(0.0, 0.0, 1.0)),
             };
             legs[i] = length;
             let row = nalgebra::RowVector6::new(

@@ -97,4 +97,20 @@ pub enum IkError {
         /// Largest |stroke(pose) − stroke|, m.
         residual_m: f64,
     },
+    /// post4: a wheel of `[platform]` is not where the car on the rig has it.
+    #[error(
+        "platform.platform_joints_m[{index}] = ({:.4}, {:.4}) m is not the car's wheel {}: post4 needs the wheels of the car on the rig, ({:.4}, {:.4}) m from its centre of gravity (docs/four-post-rig.md)",
+        configured_m[0], configured_m[1], index + 1, car_m[0], car_m[1]
+    )]
+    Post4Wheel {
+        /// The wheel (0 front left, 1 rear left, 2 front right, 3 rear right).
+        index: usize,
+        /// The configured x, y, m.
+        configured_m: [f64; 2],
+        /// The car's x, y, m.
+        car_m: [f64; 2],
+    },
+    /// post4: the inverse comfort model cannot be built.
+    #[error("post4's inverse comfort model: {0}")]
+    Post4Inverse(String),
 }

@@ -28,11 +28,13 @@
 mod direct;
 mod error;
 pub mod mobility;
+mod post4;
 mod rotation;
 mod rps3;
 mod verdict;
 
 pub use error::IkError;
+pub use post4::car as post4_car;
 pub use verdict::{StrokeLimit, StrokeViolation, Violations, RPS3_ACTUATORS};
 
 use efds_config::platform::Mechanism;
@@ -40,6 +42,7 @@ use nalgebra::{Matrix3, Matrix4, SMatrix, Vector3};
 use shared_types::{ActuatorCommand, PlatformPose, Pose6, PoseRate6, MAX_ACTUATORS};
 
 use direct::DirectGeometry;
+use post4::RigInverse;
 use rps3::Rps3Geometry;
 
 /// A stroke within this distance outside a limit still counts as inside, m: rounding of an
@@ -115,7 +118,7 @@ fn rate_from_array(v: &[f64; 6]) -> PoseRate6 {
 /// The degrees of freedom of a mechanism: indices into [`POSE_COMPONENTS`].
 pub fn dofs(mechanism: Mechanism) -> &'static [usize] {
     match mechanism {
-        Mechanism::Rps3 | Mechanism::Psu3 | Mechanism::Spu3 => &[2, 3, 4],
+        Mechanism::Rps3 | Mechanism::Psu3 | Mechanism::Spu3 | Mechanism::Post4 => &[2, 3, 4],
         Mechanism::Spu4 => &[2, 3, 4, 5],
         Mechanism::Stewart6 => &[0, 1, 2, 3, 4, 5],
     }
@@ -175,7 +178,16 @@ pub struct FkSolution {
     pub jacobian: SMatrix<f64, MAX_ACTUATORS, MAX_ACTUATORS>,
     /// The pose's strokes are within the limits.
     pub reachable: bool,
+    /// post4: the warp of the strokes, m: the part of them no rigid pose makes, along
+    /// [`POST4_WARP`] (0 for the other mechanisms).
+    pub warp_m: f64,
 }
+
+/// post4: the stroke change per metre of warp, posts 1 front left, 2 rear left, 3 front
+/// right, 4 rear right: the diagonals against each other. No rigid motion of the car makes
+/// it (for posts at the corners of a rectangle it is orthogonal to heave, roll and pitch);
+/// it is the fourth column of post4's Jacobian, so that the Jacobian is square.
+pub const POST4_WARP: [f64; 4] = [0.5, -0.5, -0.5, 0.5];
 
 #[derive(Debug, Clone)]
 enum Model {
@@ -203,6 +215,8 @@ pub struct Ik {
     /// The last command that was reachable (initially the neutral one), with zero rates:
     /// what `step` holds when a pose has no solution.
     last_good: ActuatorCommand,
+    /// post4 in the pipeline ([`Ik::with_tick`]): the inverse comfort model.
+    rig: Option<RigInverse>,
 }
 
 impl Ik {
@@ -238,7 +252,11 @@ impl Ik {
             neutral_strokes_m: [0.0; MAX_ACTUATORS],
             last_fk_pose: [0.0; 6],
             last_good: ActuatorCommand::default(),
+            rig: None,
         };
+        if params.mechanism == Mechanism::Post4 {
+            check_post4_car(params)?;
+        }
         let neutral = ik.solve(&Pose6::default(), &PoseRate6::default())?;
         if let Some(v) = neutral.violations.iter().next() {
             return Err(IkError::NeutralOutOfStroke {
@@ -253,6 +271,31 @@ impl Ik {
         ik.last_fk_pose = pose_array(&neutral.pose);
         ik.last_good = command_from(&neutral, true);
         Ok(ik)
+    }
+
+    /// The IK of the pipeline's stage, stepped once every `tick_period_s`: for every
+    /// mechanism but post4 the same as [`Ik::new`]; for post4 [`Ik::step`] then computes the
+    /// posts through the car's inverse comfort model (module `post4`) instead of placing
+    /// them rigidly. Tools that want the geometry alone (workspace, forward kinematics) use
+    /// [`Ik::new`].
+    pub fn with_tick(
+        params: &efds_config::PlatformParams,
+        tick_period_s: f64,
+    ) -> Result<Self, IkError> {
+        let mut ik = Self::new(params)?;
+        if params.mechanism == Mechanism::Post4 {
+            ik.rig = Some(
+                RigInverse::new(tick_period_s, params.post4_motion_filter_hz)
+                    .map_err(|e| IkError::Post4Inverse(e.to_string()))?,
+            );
+        }
+        Ok(ik)
+    }
+
+    /// post4 in the pipeline: ticks whose wanted motion would have lifted a wheel off its
+    /// post (0 otherwise).
+    pub fn lift_off_ticks(&self) -> u64 {
+        self.rig.as_ref().map_or(0, RigInverse::lift_off_steps)
     }
 
     /// The configured mechanism.
@@ -282,6 +325,9 @@ impl Ik {
     /// command with zero rates, `reachable = 0`. The header is left default (the shell
     /// copies it).
     pub fn step(&mut self, pose: &PlatformPose) -> ActuatorCommand {
+        if self.rig.is_some() {
+            return self.step_post4(pose);
+        }
         match self.solve(&pose.pose, &pose.rate) {
             Ok(solution) => {
                 let reachable = solution.is_reachable();
@@ -298,6 +344,53 @@ impl Ik {
                 ..self.last_good
             },
         }
+    }
+
+    /// post4 in the pipeline: the posts of the inverse comfort model for the filtered wanted
+    /// motion, with the static solution there for the Jacobian and the reported pose.
+    fn step_post4(&mut self, pose: &PlatformPose) -> ActuatorCommand {
+        let hold = ActuatorCommand {
+            rate: PoseRate6::default(),
+            stroke_velocity_m_s: [0.0; MAX_ACTUATORS],
+            reachable: 0,
+            ..self.last_good
+        };
+        if check_finite(&pose.pose, &pose.rate).is_err() {
+            return hold;
+        }
+        let Some(rig) = self.rig.as_mut() else {
+            return hold;
+        };
+        let Ok((posts_m, velocities_m_s)) = rig.step(&pose.pose) else {
+            return hold;
+        };
+        let (filtered, filtered_rate) = rig.filtered();
+        let Ok(solution) = self.solve(&filtered, &filtered_rate) else {
+            return hold;
+        };
+        let mut stroke_m = [0.0; MAX_ACTUATORS];
+        let mut stroke_velocity_m_s = [0.0; MAX_ACTUATORS];
+        for i in 0..4 {
+            stroke_m[i] = self.neutral_strokes_m[i] + posts_m[i];
+            stroke_velocity_m_s[i] = velocities_m_s[i];
+        }
+        let reachable = Violations::check(
+            &stroke_m[..4],
+            self.stroke_min_m,
+            self.stroke_max_m,
+            STROKE_LIMIT_TOLERANCE_M,
+        )
+        .is_empty();
+        let command = ActuatorCommand {
+            stroke_m,
+            stroke_velocity_m_s,
+            reachable: u32::from(reachable),
+            ..command_from(&solution, reachable)
+        };
+        if reachable {
+            self.last_good = command;
+        }
+        command
     }
 
     /// The full solution with a typed verdict, for tools and tests.
@@ -360,6 +453,11 @@ impl Ik {
                 leg_length_m = legs;
                 for (k, &component) in dofs.iter().enumerate() {
                     jacobian.set_column(k, &full.column(component));
+                }
+                if self.mechanism == Mechanism::Post4 {
+                    for (i, w) in POST4_WARP.iter().enumerate() {
+                        jacobian[(i, dofs.len())] = *w;
+                    }
                 }
             }
         }
@@ -436,6 +534,17 @@ impl Ik {
             for i in 0..n {
                 residual[i] = solution.stroke_m[i] - strokes_m[i];
             }
+            // post4: the warp is no pose's; what must vanish is the rest.
+            let warp_m = if self.mechanism == Mechanism::Post4 {
+                let norm2: f64 = POST4_WARP.iter().map(|w| w * w).sum();
+                let along = (0..4).map(|i| residual[i] * POST4_WARP[i]).sum::<f64>() / norm2;
+                for (i, w) in POST4_WARP.iter().enumerate() {
+                    residual[i] -= along * w;
+                }
+                -along
+            } else {
+                0.0
+            };
             let residual_m = residual.amax();
             if residual_m <= FK_TOLERANCE_M {
                 return Ok(FkSolution {
@@ -444,6 +553,7 @@ impl Ik {
                     condition_number: solution.condition_number,
                     jacobian: solution.jacobian,
                     reachable: solution.is_reachable(),
+                    warp_m,
                 });
             }
             if iterations >= FK_MAX_ITERATIONS || !residual_m.is_finite() {
@@ -487,6 +597,28 @@ const STROKE_FIELDS: [&str; MAX_ACTUATORS] = [
     "strokes_m[4]",
     "strokes_m[5]",
 ];
+
+/// post4: how far (m) a wheel of `[platform]` may be from the car's.
+const POST4_CAR_TOLERANCE_M: f64 = 1e-6;
+
+/// post4: the wheels of `[platform]` (its platform joints, in the post order) are the car's
+/// on the rig, whose inverse comfort model the stage uses.
+fn check_post4_car(params: &efds_config::PlatformParams) -> Result<(), IkError> {
+    let car = post4::car().corner_positions_m();
+    for (index, (joint, wheel)) in params.platform_joints_m.iter().zip(car).enumerate() {
+        let configured = [joint[0], joint[1]];
+        if (configured[0] - wheel.0).abs() > POST4_CAR_TOLERANCE_M
+            || (configured[1] - wheel.1).abs() > POST4_CAR_TOLERANCE_M
+        {
+            return Err(IkError::Post4Wheel {
+                index,
+                configured_m: configured,
+                car_m: [wheel.0, wheel.1],
+            });
+        }
+    }
+    Ok(())
+}
 
 /// The command for a solution.
 fn command_from(solution: &IkSolution, reachable: bool) -> ActuatorCommand {

@@ -34,6 +34,10 @@ fn rigs() -> Vec<(&'static str, PlatformParams)> {
             "stewart6",
             rig(include_str!("../../../config/rigs/stewart6.toml")),
         ),
+        (
+            "post4",
+            rig(include_str!("../../../config/rigs/post4.toml")),
+        ),
     ]
 }
 
