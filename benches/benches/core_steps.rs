@@ -45,7 +45,7 @@ fn core_steps(c: &mut Criterion) {
     });
 
     let pose = mca.step(&motion);
-    let mut ik = Ik::new(&config.platform).expect("platform params");
+    let mut ik = Ik::with_tick(&config.platform, config.tick_period_s()).expect("platform params");
     c.bench_function("ik_step", |b| {
         b.iter(|| black_box(ik.step(black_box(&pose))))
     });

@@ -21,7 +21,8 @@ struct Args {
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     let context = start_stage(StageId::Ik, &args.stage)?;
-    let mut ik = Ik::new(&context.config.platform).context("cannot set up the kinematics")?;
+    let mut ik = Ik::with_tick(&context.config.platform, context.config.tick_period_s())
+        .context("cannot set up the kinematics")?;
     run_relay::<PlatformPose, ActuatorCommand>(&context, |pose| ik.step(pose))
 }
 

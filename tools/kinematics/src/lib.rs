@@ -148,12 +148,17 @@ pub fn ik_report(ik: &mut Ik, pose: &Pose6) -> Value {
 /// `kinematics fk`.
 pub fn fk_report(ik: &mut Ik, strokes_m: &[f64]) -> anyhow::Result<Value> {
     let fk = ik.forward(strokes_m).context("forward kinematics failed")?;
-    Ok(json!({
+    let mut report = json!({
         "pose": pose_json(&fk.pose),
         "reachable": fk.reachable,
         "condition_number": fk.condition_number,
         "iterations": fk.iterations,
-    }))
+    });
+    if ik.mechanism() == efds_config::platform::Mechanism::Post4 {
+        // The part of the post strokes no rigid pose of the car makes.
+        report["warp_m"] = json!(fk.warp_m);
+    }
+    Ok(report)
 }
 
 /// A reachable interval, in the unit of its name (m or deg).

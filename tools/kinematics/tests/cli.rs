@@ -106,7 +106,13 @@ fn ik_and_fk_commands_print_the_documented_json() {
 
 #[test]
 fn every_rig_file_is_read_by_the_tool() {
-    for (rig, n) in [("psu3", 3), ("spu3", 3), ("spu4", 4), ("stewart6", 6)] {
+    for (rig, n) in [
+        ("psu3", 3),
+        ("spu3", 3),
+        ("spu4", 4),
+        ("stewart6", 6),
+        ("post4", 4),
+    ] {
         let path = repo(&format!("config/rigs/{rig}.toml"));
         let (ok, json, err) = run(&[
             "ik",
@@ -119,6 +125,72 @@ fn every_rig_file_is_read_by_the_tool() {
         assert_eq!(json["strokes_m"].as_array().unwrap().len(), n, "{rig}");
         assert_eq!(json["reachable"], Value::Bool(true), "{rig}");
     }
+}
+
+#[test]
+fn post4_posts_stand_below_the_wheels_of_a_rigid_car() {
+    let path = repo("config/rigs/post4.toml");
+    let path = path.to_str().unwrap();
+    // Roll 2 deg: the left posts rise and the right ones sink by half the track times
+    // sin(roll) (the posts are vertical); the front and rear posts of a side are equal.
+    let (ok, json, err) = run(&["ik", "--geometry", path, "--pose", "roll_deg=2"]);
+    assert!(ok, "{err}");
+    let strokes: Vec<f64> = json["strokes_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let half_track_m = 0.325;
+    let lift_m = half_track_m * 2f64.to_radians().sin();
+    let expected = [
+        0.125 + lift_m,
+        0.125 + lift_m,
+        0.125 - lift_m,
+        0.125 - lift_m,
+    ];
+    for (i, (s, e)) in strokes.iter().zip(expected).enumerate() {
+        assert!(
+            (s - e).abs() < 1e-9,
+            "post {}: {s} m, closed form {e} m",
+            i + 1
+        );
+    }
+    // Pure warp (the diagonals against each other): no rigid pose, so FK reports it as warp
+    // and the pose stays level.
+    let (ok, json, err) = run(&[
+        "fk",
+        "--geometry",
+        path,
+        "--strokes-m",
+        "0.13,0.12,0.12,0.13",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        (json["warp_m"].as_f64().unwrap() - 0.01).abs() < 1e-9,
+        "{json}"
+    );
+    assert!(
+        json["pose"]["roll_deg"].as_f64().unwrap().abs() < 1e-9,
+        "{json}"
+    );
+    assert!(
+        json["pose"]["pitch_deg"].as_f64().unwrap().abs() < 1e-9,
+        "{json}"
+    );
+    // The workspace: heave alone reaches half the stroke either way.
+    let (ok, json, err) = run(&["workspace", "--geometry", path]);
+    assert!(ok, "{err}");
+    assert_eq!(json["mechanism"], "post4");
+    let heave = &json["dof"]["heave_m"];
+    assert!(
+        (heave["max"].as_f64().unwrap() - 0.125).abs() < 1e-6,
+        "{heave}"
+    );
+    assert!(
+        (heave["min"].as_f64().unwrap() + 0.125).abs() < 1e-6,
+        "{heave}"
+    );
 }
 
 #[test]

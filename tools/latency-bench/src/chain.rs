@@ -188,7 +188,8 @@ impl IkStage {
     /// From the config.
     pub fn new(config: &Config) -> anyhow::Result<Self> {
         Ok(Self(
-            Ik::new(&config.platform).context("cannot set up the kinematics")?,
+            Ik::with_tick(&config.platform, config.tick_period_s())
+                .context("cannot set up the kinematics")?,
         ))
     }
 

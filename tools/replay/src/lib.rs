@@ -500,7 +500,8 @@ pub fn run(
         },
     };
     let mut mca = Mca::new(&config.mca, tick_period_s).map_err(|e| setup("MCA")(&e))?;
-    let mut ik = Ik::new(&config.platform).map_err(|e| setup("kinematics")(&e))?;
+    let mut ik =
+        Ik::with_tick(&config.platform, tick_period_s).map_err(|e| setup("kinematics")(&e))?;
     let mut watchdog = Watchdog::new(&config.watchdog, &config.platform, tick_period_s)
         .map_err(|e| setup("watchdog")(&e))?;
 
