@@ -56,10 +56,16 @@ pub struct PlcSimParams in "plc_sim" |s| {
     acceleration_window_datagrams: u32 = 5, int(1, 100);
     /// The time base of the speed and acceleration checks.
     time_base: JudgeTimeBase = JudgeTimeBase::Origin;
-    /// The judge's tilt limit on the strokes of active setpoints, degrees (rps3 rigs).
+    /// The judge's tilt limit on the strokes of active setpoints, degrees (rps3 and post4
+    /// rigs).
     max_tilt_deg: f64 = 7.0, above(0.0, 45.0);
-    /// The judge's roll- and pitch-rate limit on active setpoints, °/s (rps3 rigs).
+    /// The judge's roll- and pitch-rate limit on active setpoints, °/s (rps3 and post4
+    /// rigs).
     max_tilt_rate_deg_s: f64 = 30.0, above(0.0, 360.0);
+    /// post4 rigs: the posts' velocity feed-forward gain (0: the dissertation's PI loop;
+    /// 1: the valve opening that gives the setpoint's velocity with no load, added to the
+    /// PI command before the ±1 V limit; docs/four-post-rig.md).
+    post4_velocity_feedforward: f64 = 0.0, in_range(0.0, 2.0);
     /// Test event: the PLC's own e-stop button is pressed this long after plc-sim
     /// started, s (negative: never). Only the host's reset datagram releases it.
     estop_at_s: f64 = -1.0, in_range(-1.0, 86_400.0);

@@ -23,7 +23,7 @@ const FILTER_DAMPING: f64 = 1.0;
 
 /// The car on the rig: the comfort model's car (docs/four-post-rig.md).
 pub fn car() -> ComfortParams {
-    ComfortParams::default()
+    efds_ride::rig4post::car_on_rig()
 }
 
 /// The dynamic part of post4's IK.

@@ -11,6 +11,12 @@
 use crate::comfort7::{ComfortModel, ComfortParams};
 use crate::hydraulic::{PostActuator, PostActuatorParams};
 
+/// The car standing on the rig: the seven-DOF comfort model's car (docs/models.md §4.2), the
+/// one the IK stage's inverse comfort model and plc-sim's simulated rig both use.
+pub fn car_on_rig() -> ComfortParams {
+    ComfortParams::default()
+}
+
 /// The posts and the car on them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FourPostRig {

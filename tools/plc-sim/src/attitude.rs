@@ -1,4 +1,5 @@
-//! The judge's own attitude of a 3-RPS platform from its strokes: written from the rig's
+//! The judge's own attitude of a 3-RPS platform ([`RpsAttitude`]) and of a car on four
+//! posts ([`PostAttitude`]) from their strokes: written from the rig's
 //! geometry for plc-sim alone, sharing no code with the host's kinematics (`efds_ik`),
 //! so that a bug there cannot hide a tilt here.
 //!
@@ -181,6 +182,116 @@ impl RpsAttitude {
     }
 }
 
+/// Roll and pitch of the car on a four-post rig from its four post strokes, written for
+/// plc-sim alone (no code shared with `efds_ik`).
+///
+/// Each post is vertical and stands below a wheel whose contact point has the car-frame
+/// coordinates `(x_i, y_i, 0)` (the `[platform]` platform joints). A rigid car with
+/// `R = Rz(ψ)·Ry(θ)·Rx(φ)` and its reference point at height h puts that point at
+/// `z_i = h − sin θ·x_i + cos θ·sin φ·y_i`, so the least-squares plane `z = a + b·x + c·y`
+/// through the four post tops gives `θ = −asin(b)` and `φ = asin(c / cos θ)`. The part of
+/// the strokes no rigid car makes (the warp, the diagonals against each other) is what the
+/// fit leaves out.
+#[derive(Debug, Clone)]
+pub struct PostAttitude {
+    /// The inverse of the normal matrix `Σ [1 x y]ᵀ [1 x y]`, rows of `(AᵀA)⁻¹`.
+    normal_inverse: [Vec3; 3],
+    /// The regressors `[1, x_i, y_i]` of the four posts.
+    regressors: [Vec3; 4],
+}
+
+impl PostAttitude {
+    /// For a `[platform]` of mechanism post4; `None` for the other mechanisms or posts on
+    /// a line (no plane).
+    pub fn new(platform: &PlatformParams) -> Option<Self> {
+        if platform.mechanism != Mechanism::Post4 || platform.platform_joints_m.len() != 4 {
+            return None;
+        }
+        let regressors: [Vec3; 4] = std::array::from_fn(|i| {
+            let joint = platform.platform_joints_m[i];
+            [1.0, joint[0], joint[1]]
+        });
+        let mut normal = [[0.0; 3]; 3];
+        for r in &regressors {
+            for row in 0..3 {
+                for col in 0..3 {
+                    normal[row][col] += r[row] * r[col];
+                }
+            }
+        }
+        let det = dot(normal[0], cross(normal[1], normal[2]));
+        if !(det.abs() > 1e-12 && det.is_finite()) {
+            return None;
+        }
+        // The inverse's columns are the cross products of the rows over the determinant
+        // (the matrix is symmetric, so rows and columns agree).
+        let columns = [
+            cross(normal[1], normal[2]),
+            cross(normal[2], normal[0]),
+            cross(normal[0], normal[1]),
+        ];
+        let normal_inverse =
+            std::array::from_fn(|row| std::array::from_fn(|col| columns[col][row] / det));
+        Some(Self {
+            normal_inverse,
+            regressors,
+        })
+    }
+
+    /// (roll, pitch), rad, of the car whose post strokes are `strokes_m`; `None` when the
+    /// plane is steeper than any car can stand.
+    pub fn roll_pitch(&self, strokes_m: &[f64; 4]) -> Option<(f64, f64)> {
+        let mut moment = [0.0; 3];
+        for (r, z) in self.regressors.iter().zip(strokes_m) {
+            for k in 0..3 {
+                moment[k] += r[k] * z;
+            }
+        }
+        let slope_x = dot(self.normal_inverse[1], moment);
+        let slope_y = dot(self.normal_inverse[2], moment);
+        if !(slope_x.abs() < 1.0 && slope_x.is_finite() && slope_y.is_finite()) {
+            return None;
+        }
+        let pitch = -slope_x.asin();
+        let sin_roll = slope_y / pitch.cos();
+        (sin_roll.abs() <= 1.0).then(|| (sin_roll.asin(), pitch))
+    }
+}
+
+/// The judge's attitude of the rig's strokes, for the mechanisms it knows.
+#[derive(Debug, Clone)]
+pub enum Attitude {
+    /// A 3-RPS platform.
+    Rps(RpsAttitude),
+    /// A car on four posts.
+    Posts(PostAttitude),
+}
+
+impl Attitude {
+    /// For rps3 and post4; `None` for the other mechanisms (their tilt is not judged
+    /// here) or a degenerate geometry.
+    pub fn new(platform: &PlatformParams) -> Option<Self> {
+        RpsAttitude::new(platform)
+            .map(Self::Rps)
+            .or_else(|| PostAttitude::new(platform).map(Self::Posts))
+    }
+
+    /// (roll, pitch), rad, of the strokes (the first three or four are used).
+    pub fn roll_pitch(&mut self, strokes_m: &[f64]) -> Option<(f64, f64)> {
+        match self {
+            Self::Rps(rps) => {
+                rps.roll_pitch(&[*strokes_m.first()?, *strokes_m.get(1)?, *strokes_m.get(2)?])
+            }
+            Self::Posts(posts) => posts.roll_pitch(&[
+                *strokes_m.first()?,
+                *strokes_m.get(1)?,
+                *strokes_m.get(2)?,
+                *strokes_m.get(3)?,
+            ]),
+        }
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
@@ -221,5 +332,49 @@ mod tests {
             ..PlatformParams::default()
         };
         assert!(RpsAttitude::new(&none).is_none());
+    }
+
+    fn post4() -> PlatformParams {
+        let path = std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/rigs/post4.toml"
+        ));
+        efds_config::Config::load(path).unwrap().platform
+    }
+
+    /// Hand-derived cases on the four-post rig (wheels at x = 1.11 and −1.23 m, y = ±0.325 m,
+    /// posts 1 FL, 2 RL, 3 FR, 4 RR): equal posts are level; the left posts up and the
+    /// right ones down by d roll by asin(d / 0.325) (left up is positive roll, as the
+    /// host's right side down); the rear posts up by d against the front pitch nose down
+    /// (positive) by asin(d / 2.34); a pure warp is level.
+    #[test]
+    fn level_rolled_pitched_and_warped_cars_on_four_posts() {
+        let judge = PostAttitude::new(&post4()).unwrap();
+        for s in [0.0, 0.125, 0.25] {
+            let (roll, pitch) = judge.roll_pitch(&[s; 4]).unwrap();
+            assert!(
+                roll.abs() < 1e-12 && pitch.abs() < 1e-12,
+                "{s}: {roll} {pitch}"
+            );
+        }
+        let d = 0.01;
+        let (roll, pitch) = judge
+            .roll_pitch(&[0.125 + d, 0.125 + d, 0.125 - d, 0.125 - d])
+            .unwrap();
+        assert!((roll - (d / 0.325_f64).asin()).abs() < 1e-12, "{roll}");
+        assert!(pitch.abs() < 1e-12, "{pitch}");
+        let (roll, pitch) = judge
+            .roll_pitch(&[0.125, 0.125 + 2.0 * d, 0.125, 0.125 + 2.0 * d])
+            .unwrap();
+        assert!(roll.abs() < 1e-12, "{roll}");
+        assert!(
+            (pitch - (2.0 * d / 2.34_f64).asin()).abs() < 1e-12,
+            "{pitch}"
+        );
+        let (roll, pitch) = judge
+            .roll_pitch(&[0.125 + d, 0.125 - d, 0.125 - d, 0.125 + d])
+            .unwrap();
+        assert!(roll.abs() < 1e-12 && pitch.abs() < 1e-12, "{roll} {pitch}");
+        assert!(PostAttitude::new(&PlatformParams::default()).is_none());
     }
 }

@@ -8,7 +8,8 @@
 //!
 //! - [`wire`]: the datagrams, byte by byte.
 //! - [`actuator`]: one actuator under its position loop (lag, speed and acceleration bound).
-//! - [`attitude`]: its own 3-RPS kinematics, for the tilt and tilt-rate checks.
+//! - [`attitude`]: its own 3-RPS and four-post kinematics, for the tilt and tilt-rate checks.
+//! - [`posts`]: the simulated four-post rig (hydraulic posts with the car on them).
 //! - [`sim`]: the PLC's state machine and the judge; pure, clock-free, allocation-free
 //!   after construction.
 //! - [`impair`]: loss, corruption, duplication, reordering and delay of the link, and
@@ -23,6 +24,7 @@ pub mod actuator;
 pub mod attitude;
 pub mod impair;
 pub mod interval_log;
+pub mod posts;
 pub mod serve;
 pub mod sim;
 pub mod timing;

@@ -29,13 +29,16 @@
 
 use std::collections::BTreeMap;
 
+use efds_config::platform::Mechanism;
 use efds_config::plc_sim::JudgeTimeBase;
 use efds_config::{Config, ConfigError, PlatformParams, PlcFormat, PlcSimParams};
+use efds_ride::rig4post;
 
-use crate::attitude::RpsAttitude;
+use crate::attitude::Attitude;
 use serde::{Deserialize, Serialize};
 
 use crate::actuator::{ActuatorModel, ActuatorState};
+use crate::posts::{post_stroke_m, PostRig, POSTS};
 use crate::wire::{self, Malformed, Mode, Setpoint, State, Status, SLOTS, STATUS_LEN, UNIT_M};
 
 /// The fixed simulation step, ns.
@@ -123,8 +126,11 @@ pub struct PlcSim {
     /// Until this step, datagrams refused in a PLC's own e-stop or fault are not the
     /// host's violation (it has not heard of it yet).
     own_stop_grace_until_step: u64,
-    /// The judge's own kinematics of the rig (rps3 only; other mechanisms: no tilt check).
-    attitude: Option<RpsAttitude>,
+    /// The judge's own kinematics of the rig (rps3 and post4; other mechanisms: no tilt
+    /// check).
+    attitude: Option<Attitude>,
+    /// post4: the hydraulic posts with the car on them, in place of `model`'s lag.
+    posts: Option<Box<PostRig>>,
     actuators: [ActuatorState; SLOTS],
     target_m: [f64; SLOTS],
     state: State,
@@ -170,6 +176,24 @@ impl PlcSim {
             return Err(SettingsError::NominalPeriod);
         }
         settings.params.validate()?;
+        let middle_m = 0.5 * (settings.stroke_min_m + settings.stroke_max_m);
+        let posts = if settings.platform.mechanism == Mechanism::Post4 {
+            let stroke_m = settings.stroke_max_m - settings.stroke_min_m;
+            if settings.actuator_count != POSTS || (stroke_m - post_stroke_m()).abs() > 1e-9 {
+                return Err(SettingsError::Posts {
+                    actuator_count: settings.actuator_count,
+                    stroke_m,
+                    post_stroke_m: post_stroke_m(),
+                });
+            }
+            Some(Box::new(PostRig::new(
+                rig4post::car_on_rig(),
+                middle_m,
+                settings.params.post4_velocity_feedforward,
+            )))
+        } else {
+            None
+        };
         let params = &settings.params;
         let step_s = STEP_NS as f64 * 1e-9;
         let model = ActuatorModel::new(
@@ -178,7 +202,6 @@ impl PlcSim {
             params.max_acceleration_m_s2,
             step_s,
         );
-        let middle_m = 0.5 * (settings.stroke_min_m + settings.stroke_max_m);
         let steps_for = |ms: u32| (u64::from(ms) * 1_000_000).div_ceil(STEP_NS).max(1);
         let acceleration_half_window = params.acceleration_window_datagrams as usize;
         let mut actuators = [ActuatorState::at_rest(0.0); SLOTS];
@@ -200,7 +223,8 @@ impl PlcSim {
             ),
             acceleration_half_window,
             own_stop_grace_until_step: 0,
-            attitude: RpsAttitude::new(&settings.platform),
+            attitude: Attitude::new(&settings.platform),
+            posts,
             settings,
             model,
             middle_m,
@@ -445,6 +469,54 @@ impl PlcSim {
             self.fault_bits |= fault_bits::COMM_TIMEOUT;
             self.start_parking(ParkCause::CommTimeout);
         }
+        if self.posts.is_some() {
+            self.step_posts();
+        } else {
+            self.step_actuators();
+        }
+        // On the clock's own multiples of the period, not relative to the first datagram.
+        self.any_datagram && self.steps.checked_rem(self.status_period_steps) == Some(0)
+    }
+
+    /// Parking reached the middle: state parked.
+    fn check_parked(&mut self) {
+        let n = self.settings.actuator_count;
+        let tolerance_m = self.settings.params.parked_tolerance_m;
+        let at_middle = self
+            .actuators
+            .iter()
+            .take(n)
+            .all(|a| (a.stroke_m - self.middle_m).abs() <= tolerance_m);
+        if self.state == State::Parking && at_middle {
+            let parked_s = self.sim_time_s();
+            if let Some(record) = self.last_parking.as_mut() {
+                record.parked_s = Some(parked_s);
+            }
+            self.set_state(State::Parked);
+        }
+    }
+
+    /// One step of the four-post rig.
+    fn step_posts(&mut self) {
+        let Some(posts) = self.posts.as_mut() else {
+            return;
+        };
+        let step_s = STEP_NS as f64 * 1e-9;
+        match self.state {
+            State::Active => posts.follow(&self.target_m, step_s),
+            State::Parking | State::Parked => {
+                posts.park(self.settings.params.parking_speed_m_s, step_s);
+            }
+            State::EStop | State::Off | State::Fault => posts.stop(step_s),
+        }
+        posts.write_actuators(&mut self.actuators);
+        if matches!(self.state, State::Parking) {
+            self.check_parked();
+        }
+    }
+
+    /// One step of the lagged actuators.
+    fn step_actuators(&mut self) {
         let n = self.settings.actuator_count;
         let params = &self.settings.params;
         match self.state {
@@ -458,19 +530,7 @@ impl PlcSim {
                     self.model
                         .step(actuator, self.middle_m, params.parking_speed_m_s);
                 }
-                let tolerance_m = params.parked_tolerance_m;
-                let at_middle = self
-                    .actuators
-                    .iter()
-                    .take(n)
-                    .all(|a| (a.stroke_m - self.middle_m).abs() <= tolerance_m);
-                if self.state == State::Parking && at_middle {
-                    let parked_s = self.sim_time_s();
-                    if let Some(record) = self.last_parking.as_mut() {
-                        record.parked_s = Some(parked_s);
-                    }
-                    self.set_state(State::Parked);
-                }
+                self.check_parked();
             }
             State::EStop | State::Off | State::Fault => {
                 for actuator in self.actuators.iter_mut() {
@@ -478,8 +538,11 @@ impl PlcSim {
                 }
             }
         }
-        // On the clock's own multiples of the period, not relative to the first datagram.
-        self.any_datagram && self.steps.checked_rem(self.status_period_steps) == Some(0)
+    }
+
+    /// post4: the simulated rig (the car's body motion, the posts); `None` otherwise.
+    pub fn post_rig(&self) -> Option<&PostRig> {
+        self.posts.as_deref()
     }
 
     /// Judge and obey one received datagram, taken as received at the current step.

@@ -205,7 +205,7 @@ impl PlcSim {
 
     pub(super) fn tilt_of(&mut self, stroke_m: &[f64; SLOTS]) -> Option<(f64, f64)> {
         let attitude = self.attitude.as_mut()?;
-        attitude.roll_pitch(&[stroke_m[0], stroke_m[1], stroke_m[2]])
+        attitude.roll_pitch(stroke_m)
     }
 
     /// Tilt of the newest active setpoint, and the roll and pitch rates over the

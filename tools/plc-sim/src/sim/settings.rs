@@ -73,6 +73,18 @@ pub enum SettingsError {
         /// Extended end, m.
         max_m: f64,
     },
+    /// post4: the simulated posts are the ZXH63/28-250's four with 250 mm of stroke.
+    #[error(
+        "a post4 rig has 4 posts of {post_stroke_m} m stroke; this one has {actuator_count} actuators of {stroke_m} m (platform.stroke_min_m..stroke_max_m)"
+    )]
+    Posts {
+        /// The configured actuators.
+        actuator_count: usize,
+        /// The configured stroke range, m.
+        stroke_m: f64,
+        /// The simulated posts' stroke, m.
+        post_stroke_m: f64,
+    },
     /// A zero nominal period.
     #[error("nominal datagram period must be positive")]
     NominalPeriod,

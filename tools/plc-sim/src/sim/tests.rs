@@ -104,7 +104,7 @@ fn strokes_moving_apart_are_tilt_rate_and_tilt_violations() {
 fn the_judges_attitude_agrees_with_the_hosts_forward_kinematics() {
     use rand::{Rng, SeedableRng};
     let platform = PlatformParams::default();
-    let mut judge = RpsAttitude::new(&platform).unwrap();
+    let mut judge = crate::attitude::RpsAttitude::new(&platform).unwrap();
     let mut host = efds_ik::Ik::new(&platform).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     for _ in 0..300 {
@@ -906,4 +906,116 @@ fn arrival_jitter_and_a_paused_sender_within_reach_are_no_violation() {
     sim.step();
     assert_eq!(sim.violations(ViolationKind::ReceiveSpeed), 0);
     assert_eq!(sim.violations(ViolationKind::Speed), 0);
+}
+
+fn post4_settings() -> SimSettings {
+    let path = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/rigs/post4.toml"
+    ));
+    SimSettings::from_config(&efds_config::Config::load(path).unwrap())
+}
+
+/// The simulated four-post rig: a slow roll of 1.5° (left posts up, right down by
+/// 0.325 m·sin 1.5° = 8.5 mm, at 8.5 mm/s) is accepted without a violation; the status
+/// reports the hydraulic posts' real positions, which lag the setpoints (the PI loop's
+/// ≈ 1 Hz bandwidth) and then settle on them; the car on the posts rolls with them; the
+/// judge sees the tilt by its own four-post kinematics; a park brings the posts back to
+/// the middle.
+#[test]
+fn the_four_post_rig_follows_lags_and_parks() {
+    let settings = post4_settings();
+    let mut sim = PlcSim::new(settings.clone()).unwrap();
+    let middle: i32 = 12_500;
+    let lift_units = (0.325 * 1.5_f64.to_radians().sin() / UNIT_M).round() as i32;
+    let send = |sim: &mut PlcSim, sequence: u32, d: i32| {
+        let units = [middle + d, middle + d, middle - d, middle - d, 0, 0];
+        let datagram = setpoint_v1(
+            Mode::Active,
+            sequence,
+            u64::from(sequence) * 1_000_000,
+            4,
+            units,
+        );
+        assert_eq!(sim.on_datagram(&datagram), Disposition::Accepted);
+        sim.step();
+    };
+    let mut largest_lag_m = 0.0_f64;
+    for k in 0..1000u32 {
+        let d = lift_units * k as i32 / 1000;
+        send(&mut sim, k + 1, d);
+        largest_lag_m = largest_lag_m.max(f64::from(d) * UNIT_M - (sim.stroke_m(0) - 0.125));
+    }
+    // Following a ramp of 8.5 mm/s, an integrating loop of ≈ 1 Hz lags by about
+    // v / (2π·1 Hz) ≈ 1.4 mm: more than nothing, less than the whole lift.
+    assert!(
+        largest_lag_m > 5e-4 && largest_lag_m < 6e-3,
+        "{largest_lag_m}"
+    );
+    for k in 1000..6000u32 {
+        send(&mut sim, k + 1, lift_units);
+    }
+    let lift_m = f64::from(lift_units) * UNIT_M;
+    for (i, sign) in [1.0, 1.0, -1.0, -1.0].iter().enumerate() {
+        let s = sim.stroke_m(i);
+        assert!(
+            (s - (0.125 + sign * lift_m)).abs() < 5e-4,
+            "post {}: {s}",
+            i + 1
+        );
+    }
+    let status = sim.status();
+    assert!((status.actual_stroke_m[0] - sim.stroke_m(0)).abs() < 1e-12);
+    let car = sim.post_rig().unwrap().rig().car();
+    assert!(
+        (car.roll_rad() - 1.5_f64.to_radians()).abs() < 0.1_f64.to_radians(),
+        "{}",
+        car.roll_rad().to_degrees()
+    );
+    assert_eq!(sim.report().violations, 0, "{:?}", sim.first_violations());
+    // Park: back at the middle at the parking speed (8.5 mm at 50 mm/s, plus the loop).
+    assert_eq!(
+        sim.on_datagram(&setpoint_v1(Mode::Park, 6001, 6_001_000_000, 4, [0; 6])),
+        Disposition::Accepted
+    );
+    for _ in 0..5000 {
+        sim.step();
+    }
+    assert_eq!(sim.state(), State::Parked);
+
+    // A roll of 6° at once is beyond the judge's 5°: a tilt violation, by the posts' plane.
+    let mut tilted = PlcSim::new(settings.clone()).unwrap();
+    let d = (0.325 * 6_f64.to_radians().sin() / UNIT_M).round() as i32;
+    for k in 0..200u32 {
+        let step = (d * k as i32 / 200).min(d);
+        let units = [
+            middle + step,
+            middle + step,
+            middle - step,
+            middle - step,
+            0,
+            0,
+        ];
+        let sequence = k + 1;
+        tilted.on_datagram(&setpoint_v1(
+            Mode::Active,
+            sequence,
+            u64::from(sequence) * 1_000_000,
+            4,
+            units,
+        ));
+        tilted.step();
+    }
+    assert!(tilted.violations(ViolationKind::Tilt) > 0);
+
+    // Posts that are not the simulated ones are refused by name.
+    let wrong = SimSettings {
+        stroke_max_m: 0.35,
+        ..settings
+    };
+    let err = PlcSim::new(wrong).unwrap_err().to_string();
+    assert!(
+        err.contains("4 posts of 0.25 m") && err.contains("0.35"),
+        "{err}"
+    );
 }
