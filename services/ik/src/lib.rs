@@ -292,6 +292,12 @@ impl Ik {
         Ok(ik)
     }
 
+    /// post4 in the pipeline: the filtered wanted body motion (heave, roll, pitch and their
+    /// rates) the last step computed the posts for; `None` for the other mechanisms.
+    pub fn post4_target(&self) -> Option<(Pose6, PoseRate6)> {
+        self.rig.as_ref().map(RigInverse::filtered)
+    }
+
     /// post4 in the pipeline: ticks whose wanted motion would have lifted a wheel off its
     /// post (0 otherwise).
     pub fn lift_off_ticks(&self) -> u64 {
@@ -347,7 +353,10 @@ impl Ik {
     }
 
     /// post4 in the pipeline: the posts of the inverse comfort model for the filtered wanted
-    /// motion, with the static solution there for the Jacobian and the reported pose.
+    /// motion. The reported pose and rate are what the posts make (the plane through the
+    /// post tops, by forward kinematics, and its rate from the stroke velocities), as the
+    /// watchdog checks of every command; the car's body moves from there through its
+    /// suspension as the inverse model wants.
     fn step_post4(&mut self, pose: &PlatformPose) -> ActuatorCommand {
         let hold = ActuatorCommand {
             rate: PoseRate6::default(),
@@ -364,16 +373,21 @@ impl Ik {
         let Ok((posts_m, velocities_m_s)) = rig.step(&pose.pose) else {
             return hold;
         };
-        let (filtered, filtered_rate) = rig.filtered();
-        let Ok(solution) = self.solve(&filtered, &filtered_rate) else {
-            return hold;
-        };
         let mut stroke_m = [0.0; MAX_ACTUATORS];
         let mut stroke_velocity_m_s = [0.0; MAX_ACTUATORS];
         for i in 0..4 {
             stroke_m[i] = self.neutral_strokes_m[i] + posts_m[i];
             stroke_velocity_m_s[i] = velocities_m_s[i];
         }
+        let Ok(made) = self.forward(&stroke_m[..4]) else {
+            return hold;
+        };
+        // d strokes = J · d(heave, roll, pitch, warp): the rates the velocities make.
+        let jacobian = made.jacobian.fixed_view::<4, 4>(0, 0).into_owned();
+        let velocities = nalgebra::Vector4::from_column_slice(&stroke_velocity_m_s[..4]);
+        let Some(rates) = jacobian.lu().solve(&velocities) else {
+            return hold;
+        };
         let reachable = Violations::check(
             &stroke_m[..4],
             self.stroke_min_m,
@@ -382,10 +396,19 @@ impl Ik {
         )
         .is_empty();
         let command = ActuatorCommand {
+            pose: made.pose,
+            rate: PoseRate6 {
+                heave_m_s: rates[0],
+                roll_rad_s: rates[1],
+                pitch_rad_s: rates[2],
+                ..PoseRate6::default()
+            },
             stroke_m,
             stroke_velocity_m_s,
+            condition_number: made.condition_number,
+            actuator_count: 4,
             reachable: u32::from(reachable),
-            ..command_from(&solution, reachable)
+            ..ActuatorCommand::default()
         };
         if reachable {
             self.last_good = command;

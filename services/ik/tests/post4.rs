@@ -226,3 +226,65 @@ fn a_tilt_rate_step_asks_the_posts_for_no_more_than_they_can() {
     assert!(fastest < 0.21, "a post was asked for {fastest} m/s");
     assert!(fastest > 0.0);
 }
+
+#[test]
+fn the_reported_pose_and_rate_are_what_the_commanded_posts_make() {
+    // The watchdog checks every command's pose against the strokes: post4's command reports
+    // the pose of the plane through the post tops (not the body's, which the suspension
+    // moves from there) and the rate its stroke velocities make.
+    let params = post4();
+    let mut stage = Ik::with_tick(&params, DT_S).unwrap();
+    let mut geometry = Ik::new(&params).unwrap();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let mut last: Option<shared_types::ActuatorCommand> = None;
+    let mut largest_gap = 0.0_f64;
+    for tick in 1..=3000 {
+        let t = tick as f64 * DT_S;
+        let p = pose(
+            0.01 * (two_pi * t).sin(),
+            3.0 * DEG * (two_pi * 0.8 * t).sin(),
+            2.0 * DEG * (two_pi * 0.6 * t).sin(),
+        );
+        let command = stage.step(&wanted(p));
+        let made = geometry.forward(&command.stroke_m[..4]).unwrap();
+        for (reported, of_strokes) in [
+            (command.pose.heave_m, made.pose.heave_m),
+            (command.pose.roll_rad, made.pose.roll_rad),
+            (command.pose.pitch_rad, made.pose.pitch_rad),
+        ] {
+            assert!((reported - of_strokes).abs() < 1e-9, "tick {tick}");
+        }
+        if let Some(last) = last {
+            // The rates against the difference of the poses (second-order accurate at
+            // the middle of the tick, so compare with a tolerance of the curvature).
+            for (rate, now, before) in [
+                (
+                    command.rate.roll_rad_s,
+                    command.pose.roll_rad,
+                    last.pose.roll_rad,
+                ),
+                (
+                    command.rate.pitch_rad_s,
+                    command.pose.pitch_rad,
+                    last.pose.pitch_rad,
+                ),
+                (
+                    command.rate.heave_m_s,
+                    command.pose.heave_m,
+                    last.pose.heave_m,
+                ),
+            ] {
+                let differenced = (now - before) / DT_S;
+                largest_gap = largest_gap.max((rate - differenced).abs());
+            }
+        }
+        last = Some(command);
+    }
+    // Rates of up to ≈ 0.06 rad/s change by at most a few 1e-4 per tick.
+    assert!(largest_gap < 1e-3, "{largest_gap}");
+    assert!(stage.post4_target().is_some());
+    assert!(Ik::with_tick(&PlatformParams::default(), DT_S)
+        .unwrap()
+        .post4_target()
+        .is_none());
+}

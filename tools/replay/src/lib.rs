@@ -11,6 +11,7 @@
 pub mod metrics;
 pub mod motion;
 pub mod plots;
+pub mod rig;
 
 use std::io::Write;
 
@@ -215,6 +216,8 @@ pub struct ReplayRun {
     pub summary: ReplaySummary,
     /// The recording ([`ReplayOptions::record`]).
     pub recording: Option<Recording>,
+    /// post4: the simulated rig's fidelity (the wanted against the achieved body motion).
+    pub rig: Option<rig::RigReport>,
 }
 
 /// Run `duration_s` of simulated time with `config` (its `[input]` section chooses the
@@ -520,6 +523,8 @@ pub fn run(
         stroke_range_m: (f64::INFINITY, f64::NEG_INFINITY),
         ..ReplaySummary::default()
     };
+    let mut rig = rig::RigTracker::new(config, ticks);
+    let actuator_count = config.platform.actuator_count();
     let mut operator = Some(OperatorCommandKind::Start);
     for tick in 1..=ticks {
         let t_origin_ns = tick * period_ns;
@@ -583,12 +588,21 @@ pub fn run(
         }
 
         let setpoint = &output.setpoint;
+        if let Some(rig) = &mut rig {
+            let target = ik.post4_target().map(|(pose, _)| pose);
+            rig.step(
+                t_s,
+                &pose.pose,
+                target.as_ref(),
+                &setpoint.stroke_m[..actuator_count],
+            );
+        }
         summary.max_platform_roll_rad = summary.max_platform_roll_rad.max(pose.pose.roll_rad.abs());
         summary.max_platform_pitch_rad = summary
             .max_platform_pitch_rad
             .max(pose.pose.pitch_rad.abs());
         summary.max_platform_heave_m = summary.max_platform_heave_m.max(pose.pose.heave_m.abs());
-        for stroke in &command.stroke_m[..3] {
+        for stroke in &command.stroke_m[..actuator_count] {
             summary.stroke_range_m.0 = summary.stroke_range_m.0.min(*stroke);
             summary.stroke_range_m.1 = summary.stroke_range_m.1.max(*stroke);
         }
@@ -633,6 +647,7 @@ pub fn run(
     Ok(ReplayRun {
         summary,
         recording: recorder.map(|r| r.recording),
+        rig: rig.map(|r| r.finish(ik.lift_off_ticks())),
     })
 }
 

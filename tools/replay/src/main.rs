@@ -12,6 +12,7 @@ use anyhow::{bail, Context};
 use clap::Parser;
 use efds_config::input::{InputSourceKind, Scenario};
 use efds_config::mca::McaAlgorithm;
+use efds_config::platform::Mechanism;
 use efds_config::Config;
 use efds_mca::vestibular::VestibularModel;
 use efds_recording::read::RecordingFile;
@@ -65,6 +66,10 @@ struct Args {
     /// Draw no PNG plots (metrics.json and the summary are the same as with them).
     #[arg(long)]
     no_plots: bool,
+    /// post4 rigs: the posts' velocity feed-forward gain of the simulated rig, overriding
+    /// `[plc_sim] post4_velocity_feedforward` (0: the dissertation's PI loop, 1: full).
+    #[arg(long, value_name = "GAIN")]
+    post4_feedforward: Option<f64>,
 }
 
 fn run() -> anyhow::Result<()> {
@@ -120,7 +125,16 @@ fn run() -> anyhow::Result<()> {
             other => bail!("--mca {other:?}: expected mca1 or mca2"),
         };
     }
+    if let Some(gain) = args.post4_feedforward {
+        config.plc_sim.post4_velocity_feedforward = gain;
+    }
     config.validate()?;
+    if args.post4_feedforward.is_some() && config.platform.mechanism != Mechanism::Post4 {
+        bail!(
+            "--post4-feedforward is for a post4 platform; this config's [platform] mechanism is {}",
+            config.platform.mechanism.as_str()
+        );
+    }
     let csv_text = match config.input.source {
         InputSourceKind::Csv if track.is_none() => Some(
             std::fs::read_to_string(&config.input.csv_path)
@@ -208,6 +222,9 @@ fn run() -> anyhow::Result<()> {
             plots_wall_s = plots_started.elapsed().as_secs_f64();
         }
     }
+    if let Some(rig) = &run.rig {
+        lines.extend(write_rig(rig, &args.out, args.no_plots)?);
+    }
     let wall_s = started.elapsed().as_secs_f64();
     let summary = run.summary;
     println!(
@@ -286,6 +303,53 @@ fn note_stale(path: &std::path::Path, because: &str) {
             path.display()
         );
     }
+}
+
+/// post4: `rig.json`, `rig.csv` and (unless `no_plots`) `rig.png`; the summary lines.
+fn write_rig(
+    rig: &efds_replay::rig::RigReport,
+    dir: &std::path::Path,
+    no_plots: bool,
+) -> anyhow::Result<Vec<String>> {
+    let json_path = dir.join("rig.json");
+    let json = serde_json::to_string_pretty(rig).context("cannot encode the rig report")?;
+    std::fs::write(&json_path, json + "\n")
+        .with_context(|| format!("cannot write {}", json_path.display()))?;
+    let csv_path = dir.join("rig.csv");
+    let mut csv = BufWriter::new(
+        std::fs::File::create(&csv_path)
+            .with_context(|| format!("cannot create {}", csv_path.display()))?,
+    );
+    efds_replay::rig::write_rig_csv(&rig.series, &mut csv)
+        .and_then(|()| csv.flush())
+        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    let percent =
+        |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{:.0} %", 100.0 * v));
+    let mut lines = vec![format!(
+        "replay: four-post rig (feed-forward {}): body heave {:.1} mm wanted, amplitude {}, delay {} s; roll {:.2} deg, amplitude {}, delay {} s; pitch {:.2} deg, amplitude {}, delay {} s; posts saturated {} steps -> {}",
+        rig.feedforward_gain,
+        rig.heave.wanted_peak * 1000.0,
+        percent(rig.heave.amplitude_ratio),
+        show(rig.heave.delay_s),
+        rig.roll.wanted_peak.to_degrees(),
+        percent(rig.roll.amplitude_ratio),
+        show(rig.roll.delay_s),
+        rig.pitch.wanted_peak.to_degrees(),
+        percent(rig.pitch.amplitude_ratio),
+        show(rig.pitch.delay_s),
+        rig.post_saturated_steps,
+        json_path.display()
+    )];
+    let plot_path = dir.join(efds_replay::plots::RIG_PLOT_FILE);
+    if no_plots {
+        note_stale(&plot_path, "--no-plots");
+    } else {
+        match efds_replay::plots::write_rig_plot(&rig.series, dir) {
+            Ok(path) => lines.push(format!("replay: rig plot {}", path.display())),
+            Err(err) => eprintln!("replay: warning: no rig plot: {err}"),
+        }
+    }
+    Ok(lines)
 }
 
 fn show(value: Option<f64>) -> String {

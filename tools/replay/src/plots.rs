@@ -281,3 +281,54 @@ pub fn write_plots(recording: &Recording, dir: &Path) -> Result<Vec<PathBuf>, Pl
     )?;
     Ok(vec![roll_pitch, perceived, strokes_path])
 }
+
+/// The file [`write_rig_plot`] writes.
+pub const RIG_PLOT_FILE: &str = "rig.png";
+
+/// post4: write `rig.png` into `dir`, the car body's heave, roll and pitch on the rig
+/// against the wanted motion and the IK stage's filtered target; returns its path.
+pub fn write_rig_plot(series: &crate::rig::RigSeries, dir: &Path) -> Result<PathBuf, PlotError> {
+    if series.t_s.is_empty() {
+        return Err(PlotError::Empty);
+    }
+    if !register_font() {
+        return Err(PlotError::NoFont);
+    }
+    let t_s = thin(&series.t_s);
+    let (wanted, target, achieved) = (
+        thin(&series.wanted),
+        thin(&series.target),
+        thin(&series.achieved),
+    );
+    let panel = |title: &'static str, y_label: &'static str, k: usize, scale: f64| Panel {
+        title,
+        y_label,
+        series: vec![
+            (
+                "wanted (MCA)",
+                wanted.iter().map(|v| v[k] * scale).collect(),
+            ),
+            (
+                "target (IK, filtered)",
+                target.iter().map(|v| v[k] * scale).collect(),
+            ),
+            (
+                "achieved (car body on the rig)",
+                achieved.iter().map(|v| v[k] * scale).collect(),
+            ),
+        ],
+        limits: Vec::new(),
+    };
+    let path = dir.join(RIG_PLOT_FILE);
+    let degrees = 180.0 / std::f64::consts::PI;
+    draw(
+        &path,
+        &t_s,
+        &[
+            panel("Body heave on the four-post rig", "heave [mm]", 0, 1000.0),
+            panel("Body roll on the four-post rig", "roll [deg]", 1, degrees),
+            panel("Body pitch on the four-post rig", "pitch [deg]", 2, degrees),
+        ],
+    )?;
+    Ok(path)
+}
