@@ -11,6 +11,7 @@
 use efds_ride::comfort7::ComfortParams;
 use efds_ride::hydraulic::PostActuatorParams;
 use efds_ride::rig4post::FourPostRig;
+use serde::{Deserialize, Serialize};
 
 use crate::actuator::ActuatorState;
 
@@ -28,12 +29,30 @@ enum Demand {
     Stop([f64; POSTS]),
 }
 
+/// What the simulated rig did over a run, for the report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PostRigSummary {
+    /// The largest |post height| from mid-stroke, m.
+    pub max_post_offset_m: f64,
+    /// The largest |post velocity|, m/s.
+    pub max_post_speed_m_s: f64,
+    /// The largest |heave| of the car's body, m.
+    pub max_body_heave_m: f64,
+    /// The largest |roll| of the car's body, rad.
+    pub max_body_roll_rad: f64,
+    /// The largest |pitch| of the car's body, rad.
+    pub max_body_pitch_rad: f64,
+    /// Controller steps of any post at its ±1 V valve limit.
+    pub saturated_steps: u64,
+}
+
 /// The rig and what its loops are told.
 #[derive(Debug, Clone)]
 pub struct PostRig {
     rig: FourPostRig,
     middle_m: f64,
     demand: Demand,
+    summary: PostRigSummary,
 }
 
 /// The post stroke the simulator's stroke range must equal, m.
@@ -54,7 +73,32 @@ impl PostRig {
             rig: FourPostRig::new(car, post),
             middle_m,
             demand: Demand::Follow,
+            summary: PostRigSummary::default(),
         }
+    }
+
+    fn stepped(&mut self, wanted: [f64; POSTS], dt_s: f64) {
+        self.rig.step(wanted, dt_s);
+        let s = &mut self.summary;
+        for (height, velocity) in self
+            .rig
+            .post_heights_m()
+            .iter()
+            .zip(self.rig.post_velocities_m_s())
+        {
+            s.max_post_offset_m = s.max_post_offset_m.max(height.abs());
+            s.max_post_speed_m_s = s.max_post_speed_m_s.max(velocity.abs());
+        }
+        let car = self.rig.car();
+        s.max_body_heave_m = s.max_body_heave_m.max(car.heave_m().abs());
+        s.max_body_roll_rad = s.max_body_roll_rad.max(car.roll_rad().abs());
+        s.max_body_pitch_rad = s.max_body_pitch_rad.max(car.pitch_rad().abs());
+        s.saturated_steps = self.rig.saturated_steps();
+    }
+
+    /// What the rig did so far.
+    pub fn summary(&self) -> PostRigSummary {
+        self.summary
     }
 
     fn heights(&self) -> [f64; POSTS] {
@@ -65,7 +109,7 @@ impl PostRig {
     pub fn follow(&mut self, target_m: &[f64], dt_s: f64) {
         self.demand = Demand::Follow;
         let wanted = std::array::from_fn(|i| target_m.get(i).map_or(0.0, |t| t - self.middle_m));
-        self.rig.step(wanted, dt_s);
+        self.stepped(wanted, dt_s);
     }
 
     /// One step of `dt_s` parking: the wanted heights ramp to mid-stroke at `speed_m_s`.
@@ -79,7 +123,7 @@ impl PostRig {
             *w -= w.clamp(-step_m, step_m);
         }
         self.demand = Demand::Park(wanted);
-        self.rig.step(wanted, dt_s);
+        self.stepped(wanted, dt_s);
     }
 
     /// One step of `dt_s` stopped (e-stop, off, fault): the loops hold the heights the stop
@@ -90,7 +134,7 @@ impl PostRig {
             Demand::Follow | Demand::Park(_) => self.heights(),
         };
         self.demand = Demand::Stop(held);
-        self.rig.step(held, dt_s);
+        self.stepped(held, dt_s);
     }
 
     /// The posts as actuators: strokes (middle + height) and velocities.
@@ -137,6 +181,15 @@ mod tests {
         }
         // The car stands on them: its heave follows the posts (within a millimetre once settled).
         assert!((rig.rig().car().heave_m() - 0.03).abs() < 1e-3);
+        let summary = rig.summary();
+        assert!(
+            (summary.max_post_offset_m - 0.03).abs() < 3e-3,
+            "{summary:?}"
+        );
+        assert!(
+            summary.max_body_heave_m >= 0.029 && summary.max_body_roll_rad < 1e-6,
+            "{summary:?}"
+        );
         // Parking at 10 mm/s: after 1 s the posts have come down about 10 mm (the loop lags
         // the ramp by its velocity error), and no post ever moves faster than the ramp by
         // more than the loop's overshoot.

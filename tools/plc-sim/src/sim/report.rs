@@ -77,6 +77,7 @@ impl PlcSim {
             state_changes: counters.state_changes,
             last_parking: self.last_parking,
             status_events: counters.events,
+            post4_rig: self.posts.as_ref().map(|p| p.summary()),
         }
     }
 }
@@ -137,4 +138,6 @@ pub struct SimReport {
     pub last_parking: Option<ParkingRecord>,
     /// What the status and park test events did.
     pub status_events: StatusEventCounts,
+    /// post4: what the simulated four-post rig did (null for the other mechanisms).
+    pub post4_rig: Option<crate::posts::PostRigSummary>,
 }

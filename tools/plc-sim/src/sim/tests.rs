@@ -972,7 +972,16 @@ fn the_four_post_rig_follows_lags_and_parks() {
         "{}",
         car.roll_rad().to_degrees()
     );
-    assert_eq!(sim.report().violations, 0, "{:?}", sim.first_violations());
+    let report = sim.report();
+    assert_eq!(report.violations, 0, "{:?}", sim.first_violations());
+    let rig = report.post4_rig.unwrap();
+    // The body overshoots its final roll when the posts stop (its roll mode on the
+    // suspension, lightly damped), but not by half.
+    assert!(
+        rig.max_body_roll_rad >= car.roll_rad() && rig.max_body_roll_rad < 1.5 * car.roll_rad(),
+        "{rig:?}"
+    );
+    assert!(rig.max_post_speed_m_s < 0.02, "{rig:?}");
     // Park: back at the middle at the parking speed (8.5 mm at 50 mm/s, plus the loop).
     assert_eq!(
         sim.on_datagram(&setpoint_v1(Mode::Park, 6001, 6_001_000_000, 4, [0; 6])),
