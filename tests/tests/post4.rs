@@ -76,13 +76,19 @@ fn the_four_post_rig_runs_end_to_end_without_a_violation() {
     assert_eq!(strokes.len(), 4, "{plc}");
     for stroke in strokes {
         let stroke = stroke.as_f64().unwrap_or(f64::NAN);
-        assert!((stroke - 0.125).abs() <= tolerance_m, "final stroke {stroke}");
+        assert!(
+            (stroke - 0.125).abs() <= tolerance_m,
+            "final stroke {stroke}"
+        );
     }
     assert_eq!(report["parked"], true);
     // The car on the posts moved (the default drive brakes and steers: the MCA pitches
     // the body by degrees), and no post went beyond its 0.21 m/s or its stroke.
     let moved = &plc["post4_rig"];
-    let pitch_deg = moved["max_body_pitch_rad"].as_f64().unwrap_or(0.0).to_degrees();
+    let pitch_deg = moved["max_body_pitch_rad"]
+        .as_f64()
+        .unwrap_or(0.0)
+        .to_degrees();
     assert!(pitch_deg > 0.2, "the car hardly moved: {moved}");
     assert!(pitch_deg < 5.0, "{moved}");
     let post_speed = moved["max_post_speed_m_s"].as_f64().unwrap_or(f64::NAN);

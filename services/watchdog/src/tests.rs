@@ -2618,3 +2618,76 @@ fn the_catch_up_limit_is_a_time_at_every_tick_rate() {
     assert_eq!(catch_up_periods(10e-3), 25);
     assert_eq!(catch_up_periods(3e-3), 84);
 }
+
+/// post4: the watchdog judges the four posts by the plane through their tops. A warp (the
+/// diagonals against each other, which tilts no rigid car) passes; a roll beyond the rig
+/// file's 5° is a tilt breach, first seen between 5° and the next tick's roll.
+#[test]
+fn post4_warp_passes_and_a_roll_beyond_the_limit_is_a_tilt_breach() {
+    let config = efds_config::Config::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/rigs/post4.toml"
+    )))
+    .unwrap();
+    let mut wd = Watchdog::new(&config.watchdog, &config.platform, DT_S).unwrap();
+    let mut fk = efds_ik::Ik::new(&config.platform).unwrap();
+    let half_track_m = 0.325;
+    let mut last = [0.125; 4];
+    let mut make = |tick: u64, warp_m: f64, roll_rad: f64| {
+        let lift_m = half_track_m * roll_rad.sin();
+        let strokes = [
+            0.125 + 0.5 * warp_m + lift_m,
+            0.125 - 0.5 * warp_m + lift_m,
+            0.125 - 0.5 * warp_m - lift_m,
+            0.125 + 0.5 * warp_m - lift_m,
+        ];
+        let mut command = ActuatorCommand {
+            actuator_count: 4,
+            reachable: 1,
+            ..ActuatorCommand::default()
+        };
+        command.header.tick = tick;
+        command.header.t_origin_ns = tick * PERIOD_NS;
+        command.stroke_m[..4].copy_from_slice(&strokes);
+        for i in 0..4 {
+            command.stroke_velocity_m_s[i] = (strokes[i] - last[i]) / DT_S;
+        }
+        last = strokes;
+        command.pose = fk.forward(&strokes).unwrap().pose;
+        command
+    };
+    wd.step(0, Some(OperatorCommandKind::Start), None, None);
+    let mut tick = 1;
+    while wd.state() != WatchdogState::Active {
+        let command = make(tick, 0.0, 0.0);
+        wd.step(tick * PERIOD_NS, None, Some(&command), None);
+        tick += 1;
+        assert!(tick < 10_000);
+    }
+    // 20 mm of warp at 20 mm/s: no breach of any kind.
+    for k in 1..=1000 {
+        let command = make(tick, 2e-5 * k as f64, 0.0);
+        wd.step(tick * PERIOD_NS, None, Some(&command), None);
+        tick += 1;
+    }
+    assert_eq!(wd.state(), WatchdogState::Active);
+    let hits: u64 = LimitKind::ALL.iter().map(|k| wd.limit_hits(*k)).sum();
+    assert_eq!(hits, 0, "a warp tilts nothing");
+    // Then roll at 2°/s, 0.002° per tick: the first tilt breach comes just past 5°.
+    let mut first_breach_deg = None;
+    for k in 1..=3500 {
+        let roll_deg = 0.002 * k as f64;
+        let command = make(tick, 0.02, roll_deg.to_radians());
+        wd.step(tick * PERIOD_NS, None, Some(&command), None);
+        tick += 1;
+        if first_breach_deg.is_none() && wd.limit_hits(LimitKind::Tilt) > 0 {
+            first_breach_deg = Some(roll_deg);
+        }
+    }
+    let first = first_breach_deg.expect("a roll to 7° breaches the 5° limit");
+    assert!(
+        (5.0..5.01).contains(&first),
+        "first tilt breach at {first}°"
+    );
+    assert_ne!(wd.state(), WatchdogState::Active);
+}
