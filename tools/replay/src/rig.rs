@@ -163,7 +163,9 @@ fn root_mean_square(v: &[f64]) -> f64 {
 }
 
 impl RigAxis {
-    fn compute(
+    /// Every measure of one axis from equally sampled series (every `step_s`): the wanted
+    /// motion, the target the posts were computed for, and the achieved motion.
+    pub fn compute(
         unit: &'static str,
         wanted: &[f64],
         target: &[f64],

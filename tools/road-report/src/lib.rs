@@ -34,6 +34,7 @@ pub mod plot;
 use std::io::Write;
 use std::path::Path;
 
+use efds_replay::rig::RigAxis;
 use efds_ride::comfort7::{ComfortModel, ComfortParams};
 use efds_ride::human::{HumanParams, SeatMotion, SeatedHuman};
 use efds_ride::hydraulic::PostActuatorParams;
@@ -165,7 +166,15 @@ pub struct RideRun {
     pub rig_saturated_steps: u64,
     /// On the rig: steps whose wanted motion would lift a wheel off its post.
     pub rig_lift_off_steps: u64,
+    /// On the rig, every [`RIG_BODY_EVERY_STEPS`] steps of the window: the road car's body
+    /// (heave m, roll rad, pitch rad), wanted of the rig's car.
+    pub rig_body_wanted: Vec<[f64; 3]>,
+    /// The same of the rig's car, achieved.
+    pub rig_body_achieved: Vec<[f64; 3]>,
 }
+
+/// The body motion on the rig is compared every this many model steps (10 ms).
+pub const RIG_BODY_EVERY_STEPS: usize = 10;
 
 /// The four-post rig under the road model's car: inverse model, then the rig (posts and
 /// the car on them) with the seated human on its seat.
@@ -289,6 +298,16 @@ pub fn simulate(road: &dyn RoadSurface, options: &RideOptions) -> Result<RideRun
                 run.rig_seat_m_s2.push(rig.body().seat().acceleration_m_s2);
                 run.rig_head_m_s2.push(rig.human.head_acceleration_m_s2());
                 run.rig_post_error_max_m = run.rig_post_error_max_m.max(error_m);
+                if (k + 1 - warm_up_steps).is_multiple_of(RIG_BODY_EVERY_STEPS) {
+                    let achieved = rig.body();
+                    run.rig_body_wanted
+                        .push([body.heave_m(), body.roll_rad(), body.pitch_rad()]);
+                    run.rig_body_achieved.push([
+                        achieved.heave_m(),
+                        achieved.roll_rad(),
+                        achieved.pitch_rad(),
+                    ]);
+                }
             }
             let t_s = (j + 1.0) * STEP_S;
             run.t_s.push(t_s);
@@ -401,6 +420,12 @@ pub struct RigReport {
     pub saturated_steps: u64,
     /// Steps whose wanted motion would lift a wheel off its post.
     pub lift_off_steps: u64,
+    /// The car body on the rig against the road car's (the wanted motion): heave.
+    pub body_heave: RigAxis,
+    /// Roll.
+    pub body_roll: RigAxis,
+    /// Pitch.
+    pub body_pitch: RigAxis,
 }
 
 /// Spectra of a run: seat, head, quarter car (time, Hz) and the road (space, cycles/m).
@@ -514,9 +539,26 @@ pub fn report(options: &RideOptions, run: &RideRun, spectra: &RunSpectra) -> Rep
                 post_error_max_m: run.rig_post_error_max_m,
                 saturated_steps: run.rig_saturated_steps,
                 lift_off_steps: run.rig_lift_off_steps,
+                body_heave: body_axis(run, 0, "m"),
+                body_roll: body_axis(run, 1, "rad"),
+                body_pitch: body_axis(run, 2, "rad"),
             }
         }),
     }
+}
+
+/// One axis of the rig's body against the road car's (the inverse model's target is the
+/// wanted motion itself here: no filter).
+fn body_axis(run: &RideRun, k: usize, unit: &'static str) -> RigAxis {
+    let column = |v: &[[f64; 3]]| v.iter().map(|x| x[k]).collect::<Vec<f64>>();
+    let wanted = column(&run.rig_body_wanted);
+    RigAxis::compute(
+        unit,
+        &wanted,
+        &wanted,
+        &column(&run.rig_body_achieved),
+        STEP_S * RIG_BODY_EVERY_STEPS as f64,
+    )
 }
 
 /// Write `t_s, x_m, z_left_m, z_right_m` at the model step.
@@ -592,6 +634,24 @@ pub fn text(report: &Report) -> String {
             rig.saturated_steps,
             rig.lift_off_steps
         ));
+        let percent =
+            |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{:.0} %", 100.0 * v));
+        let seconds = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3} s"));
+        out.push_str(&format!(
+            "body on the rig against the road car: heave rms error {:.2} mm ({} of the road's), amplitude {}, delay {}; roll {:.3} deg ({}), amplitude {}, delay {}; pitch {:.3} deg ({}), amplitude {}, delay {}\n",
+            rig.body_heave.rmse * 1e3,
+            percent(rig.body_heave.relative_rmse),
+            percent(rig.body_heave.amplitude_ratio),
+            seconds(rig.body_heave.delay_s),
+            rig.body_roll.rmse.to_degrees(),
+            percent(rig.body_roll.relative_rmse),
+            percent(rig.body_roll.amplitude_ratio),
+            seconds(rig.body_roll.delay_s),
+            rig.body_pitch.rmse.to_degrees(),
+            percent(rig.body_pitch.relative_rmse),
+            percent(rig.body_pitch.amplitude_ratio),
+            seconds(rig.body_pitch.delay_s),
+        ));
     }
     out
 }
@@ -613,7 +673,7 @@ mod tests {
     }
 
     /// Seat rms on the rig over seat rms on the road, and the posts' saturated steps.
-    fn rig_ratio(class: RoadClass, rig: RigMode) -> (f64, u64) {
+    fn rig_ratio(class: RoadClass, rig: RigMode) -> RigReport {
         let options = RideOptions {
             rig,
             ..options(class)
@@ -626,7 +686,7 @@ mod tests {
         assert_eq!(run.rig_seat_m_s2.len(), run.seat_m_s2.len());
         assert_eq!(rig_report.lift_off_steps, 0);
         println!("{}", text(&report));
-        (rig_report.seat_rms_ratio, rig_report.saturated_steps)
+        rig_report
     }
 
     /// 20 m/s through the rig. The posts in their PI loops (≈ 1 Hz) reproduce well under
@@ -634,12 +694,36 @@ mod tests {
     /// bandwidth). With velocity feed-forward a smooth class A road comes through whole
     /// (within 10 %), while on class C the valve saturates and the rig stays as far off
     /// as without: the dissertation's "usable for slow road input", and what compensation
-    /// can and cannot do. Without a rig the report has none.
+    /// can and cannot do. The body's heave says the same: without feed-forward the rig's
+    /// car misses almost half of the road car's heave (RMS error over RMS) and lags it by
+    /// more than 0.1 s; with it on class A the error falls below 15 % and the lag to a
+    /// sample or two; on class C it stays where it was. Without a rig the report has none.
     #[test]
     fn the_rig_reproduces_the_seat_vibration_of_small_road_input_only_with_feed_forward() {
-        let (plain_a, saturated_plain) = rig_ratio(RoadClass::A, RigMode::Posts);
-        let (compensated_a, _) = rig_ratio(RoadClass::A, RigMode::PostsFeedforward);
-        let (compensated_c, saturated_c) = rig_ratio(RoadClass::C, RigMode::PostsFeedforward);
+        let plain = rig_ratio(RoadClass::A, RigMode::Posts);
+        let compensated = rig_ratio(RoadClass::A, RigMode::PostsFeedforward);
+        let rough = rig_ratio(RoadClass::C, RigMode::PostsFeedforward);
+        let (plain_a, saturated_plain) = (plain.seat_rms_ratio, plain.saturated_steps);
+        let compensated_a = compensated.seat_rms_ratio;
+        let (compensated_c, saturated_c) = (rough.seat_rms_ratio, rough.saturated_steps);
+        let heave_error = |r: &RigReport| r.body_heave.relative_rmse.unwrap();
+        assert!(heave_error(&plain) > 0.3, "{:?}", plain.body_heave);
+        assert!(
+            plain.body_heave.delay_s.unwrap() > 0.1,
+            "{:?}",
+            plain.body_heave
+        );
+        assert!(
+            heave_error(&compensated) < 0.15,
+            "{:?}",
+            compensated.body_heave
+        );
+        assert!(
+            compensated.body_heave.delay_s.unwrap() <= 0.02,
+            "{:?}",
+            compensated.body_heave
+        );
+        assert!(heave_error(&rough) > 0.3, "{:?}", rough.body_heave);
         assert!(plain_a < 0.6, "class A plain {plain_a}");
         assert_eq!(saturated_plain, 0);
         assert!(
