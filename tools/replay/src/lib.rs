@@ -594,6 +594,7 @@ pub fn run(
                 t_s,
                 &pose.pose,
                 target.as_ref(),
+                &command.stroke_m[..actuator_count],
                 &setpoint.stroke_m[..actuator_count],
             );
         }

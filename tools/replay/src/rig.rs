@@ -8,10 +8,14 @@
 //! IK stage low-passes it ([`efds_ik::Ik::post4_target`]) before the inverse comfort model;
 //! the achieved motion is the car body's. Per axis: RMSE, the amplitude ratio (RMS achieved
 //! over RMS wanted), the correlation and the delay at the maximum cross-correlation
-//! ([`crate::metrics`]), against the wanted and against the filtered target.
+//! ([`crate::metrics`]), against the wanted and against the filtered target. Beside it a
+//! second car stands on the IK's commanded posts directly (ideal posts, no hydraulics, no
+//! watchdog): its error against the target is the inverse comfort model's own, the check
+//! that the computed posts reproduce the wanted body motion for the MCA's output.
 
 use efds_config::platform::Mechanism;
 use efds_config::Config;
+use efds_ride::comfort7::ComfortModel;
 use efds_ride::hydraulic::PostActuatorParams;
 use efds_ride::rig4post::{car_on_rig, FourPostRig};
 use serde::Serialize;
@@ -35,6 +39,8 @@ pub struct RigSeries {
     pub target: Vec<[f64; 3]>,
     /// The car body on the rig.
     pub achieved: Vec<[f64; 3]>,
+    /// The car body on the commanded posts (ideal posts).
+    pub ideal: Vec<[f64; 3]>,
     /// The posts' heights from mid-stroke, m.
     pub posts_m: Vec<[f64; 4]>,
 }
@@ -43,6 +49,9 @@ pub struct RigSeries {
 #[derive(Debug, Clone)]
 pub struct RigTracker {
     rig: FourPostRig,
+    /// The car on the IK's commanded posts, and those posts one tick ago.
+    ideal: ComfortModel,
+    ideal_before_m: [f64; 4],
     feedforward_gain: f64,
     motion_filter_hz: f64,
     middle_m: f64,
@@ -65,6 +74,8 @@ impl RigTracker {
         let capacity = (ticks / RIG_EVERY_TICKS + 1) as usize;
         Some(Self {
             rig: FourPostRig::new(car_on_rig(), post),
+            ideal: ComfortModel::new(car_on_rig()),
+            ideal_before_m: [0.0; 4],
             feedforward_gain,
             motion_filter_hz: config.platform.post4_motion_filter_hz,
             middle_m: 0.5 * (config.platform.stroke_min_m + config.platform.stroke_max_m),
@@ -75,17 +86,33 @@ impl RigTracker {
                 wanted: Vec::with_capacity(capacity),
                 target: Vec::with_capacity(capacity),
                 achieved: Vec::with_capacity(capacity),
+                ideal: Vec::with_capacity(capacity),
                 posts_m: Vec::with_capacity(capacity),
             },
         })
     }
 
-    /// One tick: the rig on the approved strokes; the wanted pose and the IK's target
-    /// recorded with the body's motion every [`RIG_EVERY_TICKS`].
-    pub fn step(&mut self, t_s: f64, wanted: &Pose6, target: Option<&Pose6>, setpoint_m: &[f64]) {
+    /// One tick: the rig on the approved strokes `setpoint_m`, the ideal car on the IK's
+    /// `commanded_m`; the wanted pose and the IK's target recorded with the bodies' motion
+    /// every [`RIG_EVERY_TICKS`].
+    pub fn step(
+        &mut self,
+        t_s: f64,
+        wanted: &Pose6,
+        target: Option<&Pose6>,
+        commanded_m: &[f64],
+        setpoint_m: &[f64],
+    ) {
         let posts: [f64; 4] =
             std::array::from_fn(|i| setpoint_m.get(i).map_or(0.0, |s| s - self.middle_m));
         self.rig.step(posts, self.dt_s);
+        let commanded: [f64; 4] =
+            std::array::from_fn(|i| commanded_m.get(i).map_or(0.0, |s| s - self.middle_m));
+        let before = self.ideal_before_m;
+        let middle: [f64; 4] = std::array::from_fn(|i| 0.5 * (before[i] + commanded[i]));
+        self.ideal
+            .step_with_road(before, middle, commanded, self.dt_s);
+        self.ideal_before_m = commanded;
         self.steps += 1;
         if !self.steps.is_multiple_of(RIG_EVERY_TICKS) {
             return;
@@ -99,6 +126,10 @@ impl RigTracker {
             .achieved
             .push([car.heave_m(), car.roll_rad(), car.pitch_rad()]);
         self.series.posts_m.push(self.rig.post_heights_m());
+        let ideal = &self.ideal;
+        self.series
+            .ideal
+            .push([ideal.heave_m(), ideal.roll_rad(), ideal.pitch_rad()]);
     }
 
     /// The fidelity report; `lift_off_ticks` from the IK stage.
@@ -112,6 +143,7 @@ impl RigTracker {
                 &column(&s.wanted),
                 &column(&s.target),
                 &column(&s.achieved),
+                Some(&column(&s.ideal)),
                 step_s,
             )
         };
@@ -153,6 +185,9 @@ pub struct RigAxis {
     pub rmse_vs_target: f64,
     /// Delay of achieved behind the filtered target, s.
     pub delay_vs_target_s: Option<f64>,
+    /// The inverse model's own error: RMS of target − the body on ideal posts, over the RMS
+    /// of the target (null where there is no ideal car or no target).
+    pub inverse_relative_rmse: Option<f64>,
 }
 
 fn root_mean_square(v: &[f64]) -> f64 {
@@ -164,14 +199,19 @@ fn root_mean_square(v: &[f64]) -> f64 {
 
 impl RigAxis {
     /// Every measure of one axis from equally sampled series (every `step_s`): the wanted
-    /// motion, the target the posts were computed for, and the achieved motion.
+    /// motion, the target the posts were computed for, the achieved motion and, where there
+    /// is one, the motion of a body on ideal posts.
     pub fn compute(
         unit: &'static str,
         wanted: &[f64],
         target: &[f64],
         achieved: &[f64],
+        ideal: Option<&[f64]>,
         step_s: f64,
     ) -> Self {
+        let target_rms = root_mean_square(target);
+        let inverse_relative_rmse =
+            ideal.and_then(|ideal| (target_rms > 0.0).then(|| rmse(target, ideal) / target_rms));
         let peak = |v: &[f64]| v.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         let wanted_rms = root_mean_square(wanted);
         let error = rmse(wanted, achieved);
@@ -192,6 +232,7 @@ impl RigAxis {
                 step_s,
                 MAX_DELAY_S,
             ),
+            inverse_relative_rmse,
         }
     }
 }
@@ -223,36 +264,23 @@ pub struct RigReport {
 }
 
 /// The header line of `rig.csv`.
-pub const RIG_CSV_HEADER: &str = "t_s,wanted_heave_m,wanted_roll_rad,wanted_pitch_rad,target_heave_m,target_roll_rad,target_pitch_rad,achieved_heave_m,achieved_roll_rad,achieved_pitch_rad,post1_m,post2_m,post3_m,post4_m";
+pub const RIG_CSV_HEADER: &str = "t_s,wanted_heave_m,wanted_roll_rad,wanted_pitch_rad,target_heave_m,target_roll_rad,target_pitch_rad,achieved_heave_m,achieved_roll_rad,achieved_pitch_rad,ideal_heave_m,ideal_roll_rad,ideal_pitch_rad,post1_m,post2_m,post3_m,post4_m";
 
 /// Write `rig.csv` (one row per recorded tick) to `out`.
 pub fn write_rig_csv(series: &RigSeries, out: &mut dyn std::io::Write) -> std::io::Result<()> {
     writeln!(out, "{RIG_CSV_HEADER}")?;
     for i in 0..series.t_s.len() {
-        let (w, t, a, p) = (
-            series.wanted[i],
-            series.target[i],
-            series.achieved[i],
-            series.posts_m[i],
-        );
-        writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            series.t_s[i],
-            w[0],
-            w[1],
-            w[2],
-            t[0],
-            t[1],
-            t[2],
-            a[0],
-            a[1],
-            a[2],
-            p[0],
-            p[1],
-            p[2],
-            p[3]
-        )?;
+        write!(out, "{}", series.t_s[i])?;
+        let rows = [
+            &series.wanted[i],
+            &series.target[i],
+            &series.achieved[i],
+            &series.ideal[i],
+        ];
+        for value in rows.iter().flat_map(|r| r.iter()).chain(&series.posts_m[i]) {
+            write!(out, ",{value}")?;
+        }
+        writeln!(out)?;
     }
     Ok(())
 }

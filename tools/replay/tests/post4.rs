@@ -63,6 +63,13 @@ fn the_car_on_the_rig_follows_the_mca_late_and_feed_forward_shortens_the_lag() {
         assert!((0.9..1.1).contains(&ratio), "{pitch:?}");
         assert_eq!(rig.lift_off_ticks, 0);
         assert_eq!(rig.samples, 3000);
+        // The inverse model's check on the MCA's output: the car standing on the IK's
+        // commanded posts (ideal posts) moves as the IK's target within 1 % of its RMS on
+        // roll and pitch; heave, a millimetre of high-passed motion, within 5 %.
+        for (axis, tolerance) in [(&rig.roll, 0.01), (&rig.pitch, 0.01), (&rig.heave, 0.05)] {
+            let error = axis.inverse_relative_rmse.unwrap();
+            assert!(error < tolerance, "{axis:?}");
+        }
     }
     // The roll of the lane changes (about 0.5° at some 0.3 Hz) lags behind: the IK's
     // low-pass, the posts' loop and the car's suspension. Feed-forward takes the loop's part

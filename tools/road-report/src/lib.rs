@@ -557,6 +557,7 @@ fn body_axis(run: &RideRun, k: usize, unit: &'static str) -> RigAxis {
         &wanted,
         &wanted,
         &column(&run.rig_body_achieved),
+        None,
         STEP_S * RIG_BODY_EVERY_STEPS as f64,
     )
 }
