@@ -183,6 +183,27 @@ pub fn report_stalled_out(report: &serde_json::Value) -> bool {
         && report["watchdog"]["last_transition_reason"] == "plc-fault"
 }
 
+/// Whether a supervisor's final report carries the evidence of a machine stall the run
+/// could not ride out: the vehicle's own timer woke more than 50 ms late and the watchdog's
+/// last transition was the safe answer to it (`plc-fault`: the PLC parked on its comm
+/// timeout; `stale-input`: the chain's samples came too late). Such a run must be safe but
+/// cannot be clean.
+pub fn report_shows_a_stall(report: &serde_json::Value) -> bool {
+    let vehicle = report["processes"]
+        .as_array()
+        .and_then(|p| p.iter().find(|p| p["name"] == "vehicle").cloned())
+        .unwrap_or_default();
+    let stalled = vehicle["timer_lateness_max_us"].as_f64().unwrap_or(0.0) > 50_000.0
+        && matches!(
+            report["watchdog"]["last_transition_reason"].as_str(),
+            Some("plc-fault" | "stale-input")
+        );
+    if stalled {
+        eprintln!("note: the machine stalled (vehicle {vehicle}); checking safety only");
+    }
+    stalled
+}
+
 /// Read a JSON file.
 pub fn read_json(path: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(path)

@@ -1,6 +1,6 @@
 //! The whole pipeline over real processes: supervisor, six stages and plc-sim.
 
-use efds_system_tests::{read_json, TestRig};
+use efds_system_tests::{read_json, report_shows_a_stall, TestRig};
 
 #[test]
 fn supervisor_runs_the_pipeline_parks_and_reports() {
@@ -20,18 +20,8 @@ fn supervisor_runs_the_pipeline_parks_and_reports() {
     // simulator parks on its communication timeout and the watchdog latches a fault (by
     // design). Such a run must still be safe (checked below) but cannot be clean: it is
     // accepted only with the evidence of the stall in the vehicle's own timer.
-    let vehicle = report["processes"]
-        .as_array()
-        .and_then(|p| p.iter().find(|p| p["name"] == "vehicle").cloned())
-        .unwrap_or_default();
-    let machine_stalled = vehicle["timer_lateness_max_us"].as_f64().unwrap_or(0.0) > 50_000.0
-        && matches!(
-            report["watchdog"]["last_transition_reason"].as_str(),
-            Some("plc-fault" | "stale-input")
-        );
-    if machine_stalled {
-        eprintln!("note: the machine stalled (vehicle {vehicle}); checking safety only");
-    } else {
+    let machine_stalled = report_shows_a_stall(&report);
+    if !machine_stalled {
         assert!(
             output.status.success(),
             "supervisor failed\nstdout:\n{stdout}\nstderr:\n{stderr}"

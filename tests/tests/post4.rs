@@ -3,7 +3,7 @@
 //! (four hydraulic posts with the car on them), the independent judge sees no violation,
 //! the car's body moved on the posts, and the rig parks at mid-stroke.
 
-use efds_system_tests::{read_json, TestRig};
+use efds_system_tests::{read_json, report_shows_a_stall, TestRig};
 
 #[test]
 fn the_four_post_rig_runs_end_to_end_without_a_violation() {
@@ -21,22 +21,12 @@ fn the_four_post_rig_runs_end_to_end_without_a_violation() {
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
     let report = read_json(&report_path);
-    // As in the pipeline test: a stall of this VM longer than the PLC's communication
-    // timeout makes the PLC park by itself and the watchdog latch a fault (by design). Such
-    // a run must still be safe (checked below) but cannot be clean; it is accepted only with
-    // the evidence of the stall in the vehicle's own timer.
-    let vehicle = report["processes"]
-        .as_array()
-        .and_then(|p| p.iter().find(|p| p["name"] == "vehicle").cloned())
-        .unwrap_or_default();
-    let machine_stalled = vehicle["timer_lateness_max_us"].as_f64().unwrap_or(0.0) > 50_000.0
-        && matches!(
-            report["watchdog"]["last_transition_reason"].as_str(),
-            Some("plc-fault" | "stale-input")
-        );
-    if machine_stalled {
-        eprintln!("note: the machine stalled (vehicle {vehicle}); checking safety only");
-    } else {
+    // This shared VM sometimes stalls as a whole for 100 ms and more; then the PLC
+    // simulator parks on its communication timeout and the watchdog latches a fault (by
+    // design). Such a run must still be safe (checked below) but cannot be clean: it is
+    // accepted only with the evidence of the stall in the vehicle's own timer.
+    let machine_stalled = report_shows_a_stall(&report);
+    if !machine_stalled {
         assert!(
             output.status.success(),
             "supervisor failed\nstdout:\n{stdout}\nstderr:\n{stderr}"

@@ -10,16 +10,24 @@ fn watchdog() -> Watchdog {
     Watchdog::new(&WatchdogParams::default(), &PlatformParams::default(), DT_S).unwrap()
 }
 
-fn command(tick: u64, strokes_m: [f64; 3], velocities_m_s: [f64; 3]) -> ActuatorCommand {
+/// A reachable command at `tick` (its origin the tick's time) with these strokes and stroke
+/// velocities, as many actuators as given; its pose is left at neutral.
+fn bare_command(tick: u64, strokes_m: &[f64], velocities_m_s: &[f64]) -> ActuatorCommand {
+    let n = strokes_m.len();
     let mut command = ActuatorCommand {
-        actuator_count: 3,
+        actuator_count: n as u32,
         reachable: 1,
         ..ActuatorCommand::default()
     };
     command.header.tick = tick;
     command.header.t_origin_ns = tick * PERIOD_NS;
-    command.stroke_m[..3].copy_from_slice(&strokes_m);
-    command.stroke_velocity_m_s[..3].copy_from_slice(&velocities_m_s);
+    command.stroke_m[..n].copy_from_slice(strokes_m);
+    command.stroke_velocity_m_s[..n].copy_from_slice(velocities_m_s);
+    command
+}
+
+fn command(tick: u64, strokes_m: [f64; 3], velocities_m_s: [f64; 3]) -> ActuatorCommand {
+    let mut command = bare_command(tick, &strokes_m, &velocities_m_s);
     // A consistent command reports the pose its strokes make, as the IK does.
     thread_local! {
         static FK: std::cell::RefCell<efds_ik::Ik> =
@@ -2641,17 +2649,8 @@ fn post4_warp_passes_and_a_roll_beyond_the_limit_is_a_tilt_breach() {
             0.125 - 0.5 * warp_m - lift_m,
             0.125 + 0.5 * warp_m - lift_m,
         ];
-        let mut command = ActuatorCommand {
-            actuator_count: 4,
-            reachable: 1,
-            ..ActuatorCommand::default()
-        };
-        command.header.tick = tick;
-        command.header.t_origin_ns = tick * PERIOD_NS;
-        command.stroke_m[..4].copy_from_slice(&strokes);
-        for i in 0..4 {
-            command.stroke_velocity_m_s[i] = (strokes[i] - last[i]) / DT_S;
-        }
+        let velocities: [f64; 4] = std::array::from_fn(|i| (strokes[i] - last[i]) / DT_S);
+        let mut command = bare_command(tick, &strokes, &velocities);
         last = strokes;
         command.pose = fk.forward(&strokes).unwrap().pose;
         command

@@ -478,16 +478,18 @@ impl PlcSim {
         self.any_datagram && self.steps.checked_rem(self.status_period_steps) == Some(0)
     }
 
+    /// Every actuator within the parked tolerance of the middle.
+    pub(crate) fn at_middle(&self) -> bool {
+        let tolerance_m = self.settings.params.parked_tolerance_m;
+        self.actuators
+            .iter()
+            .take(self.settings.actuator_count)
+            .all(|a| (a.stroke_m - self.middle_m).abs() <= tolerance_m)
+    }
+
     /// Parking reached the middle: state parked.
     fn check_parked(&mut self) {
-        let n = self.settings.actuator_count;
-        let tolerance_m = self.settings.params.parked_tolerance_m;
-        let at_middle = self
-            .actuators
-            .iter()
-            .take(n)
-            .all(|a| (a.stroke_m - self.middle_m).abs() <= tolerance_m);
-        if self.state == State::Parking && at_middle {
+        if self.state == State::Parking && self.at_middle() {
             let parked_s = self.sim_time_s();
             if let Some(record) = self.last_parking.as_mut() {
                 record.parked_s = Some(parked_s);

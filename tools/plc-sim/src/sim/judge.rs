@@ -110,13 +110,8 @@ impl PlcSim {
                         actuator.velocity_m_s = 0.0;
                     }
                     self.fault_bits &= !fault_bits::DRIVE_FAULT;
-                    let tolerance_m = self.settings.params.parked_tolerance_m;
-                    let at_middle = self
-                        .actuators
-                        .iter()
-                        .take(n)
-                        .all(|a| (a.stroke_m - self.middle_m).abs() <= tolerance_m);
-                    self.set_state(if at_middle { State::Parked } else { State::Off });
+                    let parked = self.at_middle();
+                    self.set_state(if parked { State::Parked } else { State::Off });
                 }
                 Disposition::Accepted
             }
