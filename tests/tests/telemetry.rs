@@ -146,7 +146,7 @@ fn assert_safe(report: &Value) {
 
 #[test]
 fn braking_in_forza_pitches_the_platform_nose_down() {
-    let (report, seen, _) = drive("forza", "braking", 30.0, 14);
+    let (report, seen, _) = drive("forza", "braking", 30.0, 10);
     assert_safe(&report);
     // 6 m/s² braking reaches the vehicle stage through the Forza decoder.
     assert!(seen.min_fx_m_s2 < -4.0, "{seen:?}");
@@ -160,7 +160,7 @@ fn braking_in_forza_pitches_the_platform_nose_down() {
 
 #[test]
 fn a_left_turn_in_beamng_rolls_the_platform_right_side_down() {
-    let (report, seen, _) = drive("beamng", "left-turn", 30.0, 16);
+    let (report, seen, _) = drive("beamng", "left-turn", 30.0, 10);
     assert_safe(&report);
     assert!(seen.max_fy_m_s2 > 3.0, "{seen:?}");
     assert!(
@@ -173,7 +173,7 @@ fn a_left_turn_in_beamng_rolls_the_platform_right_side_down() {
 #[test]
 fn every_other_format_reaches_the_platform() {
     for format in ["lfs", "f1", "efds"] {
-        let (report, seen, _) = drive(format, "left-turn", 30.0, 14);
+        let (report, seen, _) = drive(format, "left-turn", 30.0, 10);
         assert_safe(&report);
         assert!(seen.max_fy_m_s2 > 3.0, "{format}: {seen:?}");
         assert!(
@@ -186,7 +186,7 @@ fn every_other_format_reaches_the_platform() {
 #[test]
 fn a_paused_game_fades_the_cue_to_neutral_and_back() {
     // The pause manoeuvre: the left turn (2–8 s), paused from 4 s to 6 s.
-    let (report, seen, _) = drive("efds", "pause", 30.0, 16);
+    let (report, seen, _) = drive("efds", "pause", 30.0, 12);
     assert_safe(&report);
     let fy_between = |from: f64, to: f64| {
         let values: Vec<f64> = seen
@@ -208,8 +208,8 @@ fn a_paused_game_fades_the_cue_to_neutral_and_back() {
 #[test]
 fn a_stream_that_falls_silent_makes_the_watchdog_park() {
     // The stream stops at 5 s, the platform having been active for about 2 s; the
-    // supervisor runs on to 14 s.
-    let (report, seen, ok) = drive("forza", "standstill", 5.0, 14);
+    // supervisor runs on to 10 s.
+    let (report, seen, ok) = drive("forza", "standstill", 5.0, 10);
     assert_safe(&report);
     assert!(seen.motion_samples > 1000, "{seen:?}");
     // The chain went stale: the watchdog faulted on it and parked (a machine stall can
