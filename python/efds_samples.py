@@ -3,7 +3,7 @@
 - ctypes structures of every sample of shared-types/src/samples.rs: same names, same
   fields in the same order, natural (``repr(C)``) alignment, each with the iceoryx2 type
   name the Rust side gives it (``VehicleMotion.type_name()`` is
-  ``"efds::VehicleMotion.v2"``). iceoryx2's Python binding takes a payload's type name
+  ``"efds::VehicleMotion.v3"``). iceoryx2's Python binding takes a payload's type name
   from a ``type_name()`` method of the ctypes class when it has one, and its size and
   alignment from ``ctypes.sizeof``/``ctypes.alignment``; a service opens only when all
   three equal the Rust side's. python/tests/test_layout.py proves every size, alignment
@@ -132,8 +132,8 @@ class VehicleMotion(_Sample):
     right side down, pitch positive nose down, yaw positive left.
     """
 
-    _type_name_ = "efds::VehicleMotion.v2"
-    LAYOUT_VERSION = 2
+    _type_name_ = "efds::VehicleMotion.v3"
+    LAYOUT_VERSION = 3
     _fields_ = [
         ("header", SampleHeader),
         ("t_s", _f64),
@@ -148,6 +148,7 @@ class VehicleMotion(_Sample):
         ("sideslip_rad", _f64),
         ("road_vertical_acceleration_m_s2", _f64),
         ("front_steer_angle_rad", _f64),
+        ("steering_wheel_torque_nm", _f64),
         ("standstill", _u32),
         ("reserved", _u32),
     ]
@@ -442,7 +443,14 @@ StageHeartbeat.SERVICE = STAGE_HEARTBEAT
 # --------------------------------------------------------------------------------------
 # Codes (shared-types/src/codes.rs): name → code, the names of reports and logs.
 
-BUTTONS = {"start": 1 << 0, "park": 1 << 1, "estop": 1 << 2, "reset": 1 << 3}
+BUTTONS = {
+    "start": 1 << 0,
+    "park": 1 << 1,
+    "estop": 1 << 2,
+    "reset": 1 << 3,
+    "indicator_left": 1 << 4,
+    "indicator_right": 1 << 5,
+}
 CODES: Dict[str, Dict[str, int]] = {
     "InputSource": {"scripted": 0, "csv": 1, "device": 2},
     "WatchdogState": {

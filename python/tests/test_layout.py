@@ -133,7 +133,7 @@ class LayoutTest(unittest.TestCase):
         motion.specific_force_head_m_s2[2] = efds.GRAVITY_M_S2
         motion.standstill = 1
         raw = bytes(motion)
-        self.assertEqual(len(raw), 208)
+        self.assertEqual(len(raw), 216)
         # The header's tick is the first u64, f_z the 3rd f64 after the header and t_s.
         self.assertEqual(int.from_bytes(raw[0:8], "little"), 7)
         copy = efds.VehicleMotion.from_buffer_copy(raw)

@@ -14,6 +14,11 @@ pub mod buttons {
     pub const ESTOP: u32 = 1 << 2;
     /// Operator reset of a latched fault.
     pub const RESET: u32 = 1 << 3;
+    /// The left turn indicator is on (a lane change to the left is meant: no lane
+    /// departure warning to that side).
+    pub const INDICATOR_LEFT: u32 = 1 << 4;
+    /// The right turn indicator is on.
+    pub const INDICATOR_RIGHT: u32 = 1 << 5;
 }
 
 macro_rules! coded_enum {

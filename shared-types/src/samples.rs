@@ -130,7 +130,7 @@ impl_sample!(DriverInput, 2, 104);
 #[derive(
     Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
 )]
-#[type_name("efds::VehicleMotion.v2")]
+#[type_name("efds::VehicleMotion.v3")]
 pub struct VehicleMotion {
     /// Common header.
     pub header: SampleHeader,
@@ -160,12 +160,19 @@ pub struct VehicleMotion {
     pub road_vertical_acceleration_m_s2: f64,
     /// Front-wheel steer angle, rad, positive to the left.
     pub front_steer_angle_rad: f64,
+    /// The torque the steering wheel exerts on the driver's hands (what a force-feedback
+    /// motor must produce), N·m, positive counter-clockwise like the steering angle: steering
+    /// left at speed it is negative, the wheel pulling back to the centre. From the front
+    /// tyres' aligning moments through the steering system (docs/wheel.md), 0 with hands off;
+    /// from a game's telemetry 0 (the game drives its own wheel); from an external publisher
+    /// whatever it sets.
+    pub steering_wheel_torque_nm: f64,
     /// 1 when the vehicle model is standing still (speed below 0.1 m/s), else 0.
     pub standstill: u32,
     /// Reserved, 0.
     pub reserved: u32,
 }
-impl_sample!(VehicleMotion, 2, 208);
+impl_sample!(VehicleMotion, 3, 216);
 
 /// A pose of the platform relative to its neutral pose.
 #[repr(C)]
@@ -524,7 +531,7 @@ mod tests {
         assert_eq!(core::mem::size_of::<DriverInput>(), 48 + 5 * 8 + 4 * 4);
         assert_eq!(
             core::mem::size_of::<VehicleMotion>(),
-            48 + 8 + 3 * 3 * 8 + 4 * 8 + 2 * 8 + 3 * 8 + 2 * 4
+            48 + 8 + 3 * 3 * 8 + 4 * 8 + 2 * 8 + 4 * 8 + 2 * 4
         );
         assert_eq!(
             core::mem::size_of::<PlatformPose>(),

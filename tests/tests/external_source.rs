@@ -268,7 +268,7 @@ fn an_external_python_vehicle_drives_the_platform_and_its_death_parks_it() {
         "{stderr}"
     );
     assert!(
-        model_stderr.contains("vehicle_model: publishing efds::VehicleMotion.v2"),
+        model_stderr.contains("vehicle_model: publishing efds::VehicleMotion.v3"),
         "{model_stderr}"
     );
 }

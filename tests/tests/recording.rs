@@ -176,7 +176,7 @@ fn a_recorded_run_opens_in_the_independent_mcap_reader_with_every_channel() {
         assert_eq!(view["decoded"], summary["messages"]);
         assert_eq!(
             view["channels"]["/vehicle_motion"]["schema"],
-            "efds::VehicleMotion.v2"
+            "efds::VehicleMotion.v3"
         );
     }
 

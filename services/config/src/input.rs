@@ -188,6 +188,33 @@ pub struct InputParams in "input" |s| {
     city_stop_s: f64 = 3.0, in_range(0.0, 600.0);
     /// `[input.wheel]`: the real steering wheel and pedals (`source = "wheel"`).
     wheel: WheelParams = WheelParams::default();
+    /// `[input.lane_departure]`: the lane departure warning on the scenario's road.
+    lane_departure: LaneDepartureParams = LaneDepartureParams::default();
+}
+}
+
+config_section! {
+/// `[input.lane_departure]`: the lane departure warning (docs/wheel.md): when a front wheel
+/// leaves its lane on the scenario's road, the steering wheel vibrates. The dissertation's
+/// experiment (ch. 4) vibrated the wheel on leaving the lane and prints no pattern: the
+/// vibration below is a documented choice in the range production systems use.
+pub struct LaneDepartureParams in "input.lane_departure" |s| {
+    /// Whether the warning runs.
+    enabled: bool = true;
+    /// Lane width of the straight roads and of the tracks (the double lane change has its own
+    /// two lanes, as wide as the course's 3.5 m offset), m.
+    lane_width_m: f64 = 3.5, in_range(2.0, 8.0);
+    /// No warning below this speed, km/h.
+    min_speed_km_h: f64 = 30.0, in_range(0.0, 250.0);
+    /// Warn already when a front wheel's predicted time to the line falls below this, s
+    /// (0: warn when it crosses the line).
+    warning_time_to_line_crossing_s: f64 = 0.0, in_range(0.0, 5.0);
+    /// Vibration frequency at the steering wheel, Hz.
+    vibration_frequency_hz: f64 = 30.0, above(0.0, 200.0);
+    /// Vibration amplitude at the steering wheel, N·m.
+    vibration_amplitude_nm: f64 = 1.5, in_range(0.0, 20.0);
+    /// How long one warning vibrates, s.
+    vibration_duration_s: f64 = 1.0, above(0.0, 10.0);
 }
 }
 
@@ -255,7 +282,8 @@ impl InputParams {
                 "the path of a CSV file when input.source = \"csv\"",
             ));
         }
-        self.wheel.validate()
+        self.wheel.validate()?;
+        self.lane_departure.check_keys()
     }
 }
 
@@ -427,6 +455,11 @@ pub struct WheelParams in "input.wheel" |s| {
     estop_key: u16 = 0;
     /// Key code of the fault-reset button; 0 = none.
     reset_key: u16 = 0;
+    /// Key code that switches the left turn indicator on or off (no lane departure warning
+    /// to the left while it is on); 0 = none.
+    indicator_left_key: u16 = 0;
+    /// Key code that switches the right turn indicator on or off; 0 = none.
+    indicator_right_key: u16 = 0;
     /// The steering wheel (axis, calibration; `raw_centre` used).
     steering: AxisParams = AxisParams {
         axis: "ABS_X".into(),

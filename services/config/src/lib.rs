@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-pub use input::InputParams;
+pub use input::{InputParams, LaneDepartureParams};
 pub use mca::McaParams;
 pub use pipeline::{
     PipelineParams, PlacementParams, PlcFormat, PlcLinkParams, PolicyName, ProcessPlacement,
@@ -34,7 +34,7 @@ pub use plc_sim::PlcSimParams;
 pub use recording::RecordingParams;
 pub use road::{ObstacleParams, ObstacleTracks, RoadClassName, RoadParams};
 pub use telemetry::{TelemetryFormat, TelemetryParams};
-pub use vehicle::{TwoTrackParams, VehicleModelKind, VehicleParams, VehicleSource};
+pub use vehicle::{SteeringParams, TwoTrackParams, VehicleModelKind, VehicleParams, VehicleSource};
 pub use watchdog::WatchdogParams;
 
 /// A config that could not be read, parsed or accepted.

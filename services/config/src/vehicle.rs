@@ -128,6 +128,9 @@ pub struct VehicleParams in "vehicle" |s| {
     head_position_m: [f64; 3] = [-0.2, 0.37, 0.6];
     /// `[vehicle.two_track]`: the keys only the two-track model uses.
     two_track: TwoTrackParams = TwoTrackParams::default();
+    /// `[vehicle.steering]`: the steering system behind the steering-wheel torque (both
+    /// models).
+    steering: SteeringParams = SteeringParams::default();
     /// Where the vehicle's motion comes from: `"model"` (EFDS's own vehicle model, driven
     /// by `[input]`, the default), `"telemetry"` (a game's or a lab simulator's UDP motion
     /// stream, `[telemetry]`; the model does not run) or `"external"` (another process
@@ -212,6 +215,37 @@ pub struct TwoTrackParams in "vehicle.two_track" |s| {
 }
 }
 
+config_section! {
+/// `[vehicle.steering]`: the steering system between the front tyres and the steering wheel,
+/// which turns the tyres' aligning moments into the torque the driver feels (docs/wheel.md).
+/// The trails and loads come from the tyres of `[vehicle]` (the tyre's vertical stiffness
+/// from `[vehicle.two_track]`, for both models); the rest is a documented choice for an
+/// electrically assisted compact car.
+pub struct SteeringParams in "vehicle.steering" |s| {
+    /// Mechanical (caster) trail: how far behind the steer axis's ground point the tyre's
+    /// contact centre lies, m (compact MacPherson fronts: 15–30 mm).
+    mechanical_trail_m: f64 = 0.02, in_range(-0.05, 0.15);
+    /// Inertia of the whole steering system referred to the steering wheel, kg·m²: the wheel
+    /// itself (≈ 0.03), the column, the rack and the road wheels about their steer axes
+    /// through the ratio squared, and the assist motor.
+    inertia_kg_m2: f64 = 0.05, above(0.0, 10.0);
+    /// Viscous damping of rack and column referred to the steering wheel, N·m·s/rad.
+    damping_nms_rad: f64 = 0.5, in_range(0.0, 100.0);
+    /// Dry friction of rack and column at the steering wheel, N·m.
+    friction_nm: f64 = 0.3, in_range(0.0, 20.0);
+    /// The steering rate over which the dry friction builds up (`F·tanh(θ̇/ω_F)`), rad/s.
+    friction_rate_rad_s: f64 = 0.02, above(0.0, 10.0);
+    /// Power-assist gain at standstill: the assist adds this many times the driver's torque
+    /// (4: the driver carries a fifth of the load when parking).
+    assist_gain_parking: f64 = 4.0, in_range(0.0, 50.0);
+    /// Power-assist gain from `assist_fade_speed_m_s` up (1: the driver carries half).
+    assist_gain_high_speed: f64 = 1.0, in_range(0.0, 50.0);
+    /// Speed at which the assist gain has fallen linearly from its parking to its high-speed
+    /// value, m/s.
+    assist_fade_speed_m_s: f64 = 30.0, in_range(0.0, 100.0);
+}
+}
+
 impl TwoTrackParams {
     /// Check every value; with `mass_balance` = Some((`mass_kg`, `sprung_mass_kg`)) of
     /// `[vehicle]` (when the two-track model runs) also that the masses add up.
@@ -275,6 +309,7 @@ impl VehicleParams {
         let mass_balance = (self.model == VehicleModelKind::TwoTrack)
             .then_some((self.mass_kg, self.sprung_mass_kg));
         self.two_track.validate(mass_balance)?;
+        self.steering.check_keys()?;
         Ok(())
     }
 }
@@ -308,14 +343,18 @@ mod tests {
     fn section_file_sets_every_key() {
         // Every field of the struct must appear in the section file: an empty table
         // parses to the defaults as well, so equality alone would not show a missing key.
-        // `VehicleParams` has 44 fields, `TwoTrackParams` 13.
+        // `VehicleParams` has 45 fields, `TwoTrackParams` 13, `SteeringParams` 8.
         let table: toml::Table = toml::from_str(&section_toml()).expect("valid TOML");
         let vehicle = table["vehicle"].as_table().expect("[vehicle] table");
-        assert_eq!(vehicle.len(), 44, "{vehicle:?}");
+        assert_eq!(vehicle.len(), 45, "{vehicle:?}");
         let two_track = vehicle["two_track"]
             .as_table()
             .expect("[vehicle.two_track] table");
         assert_eq!(two_track.len(), 13, "{two_track:?}");
+        let steering = vehicle["steering"]
+            .as_table()
+            .expect("[vehicle.steering] table");
+        assert_eq!(steering.len(), 8, "{steering:?}");
     }
 
     #[test]

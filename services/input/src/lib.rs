@@ -19,6 +19,8 @@
 pub mod course;
 pub mod device;
 mod error;
+pub mod force_feedback;
+pub mod lane_departure;
 pub mod playback;
 pub mod scripted;
 pub mod speed;
@@ -34,6 +36,7 @@ use efds_config::InputParams;
 use shared_types::{buttons, DriverInput, InputSource, SampleHeader, VehicleMotion};
 
 pub use error::InputError;
+pub use lane_departure::{LaneDeparture, LaneDepartureEvent, LaneDepartureStep, LaneRoad};
 pub use playback::{CsvPlayback, CsvRow};
 pub use scripted::{
     BrakingPhase, CirclePhase, CityPhase, DriverControls, ScenarioKind, ScriptedDriver,

@@ -32,7 +32,12 @@ const REQUIRED_COLUMNS: [Column; 4] = [
 
 const OPTIONAL_COLUMNS: [Column; 3] = [Column::Clutch, Column::Gear, Column::Buttons];
 
-const KNOWN_BUTTONS: u32 = buttons::START | buttons::PARK | buttons::ESTOP | buttons::RESET;
+const KNOWN_BUTTONS: u32 = buttons::START
+    | buttons::PARK
+    | buttons::ESTOP
+    | buttons::RESET
+    | buttons::INDICATOR_LEFT
+    | buttons::INDICATOR_RIGHT;
 
 /// Largest steering-wheel angle accepted, rad (540°).
 const MAX_STEERING_WHEEL_ANGLE_RAD: f64 = 3.0 * PI;
@@ -255,7 +260,7 @@ fn parse_row(
                     .filter(|bits| bits & !KNOWN_BUTTONS == 0)
                     .ok_or_else(|| {
                         value_error(format!(
-                            "an integer of button bits within {KNOWN_BUTTONS} (start 1, park 2, e-stop 4, reset 8)"
+                            "an integer of button bits within {KNOWN_BUTTONS} (start 1, park 2, e-stop 4, reset 8, left indicator 16, right indicator 32)"
                         ))
                     })?;
             }
@@ -485,10 +490,10 @@ t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,gear,buttons
             "{message}"
         );
         let message = error_text(
-            "t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,buttons\n0,0,0,0,16\n",
+            "t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,buttons\n0,0,0,0,64\n",
         );
         assert!(
-            message.contains("column 5") && message.contains("`16`"),
+            message.contains("column 5") && message.contains("`64`"),
             "{message}"
         );
         let message =

@@ -99,7 +99,8 @@ pub struct WheelControls {
     pub clutch_ratio: f64,
     /// Gear, 1 … gears.
     pub gear: i32,
-    /// Buttons pressed since the last read, bits of [`shared_types::buttons`].
+    /// Buttons pressed since the last read, and the turn indicator that is on, bits of
+    /// [`shared_types::buttons`].
     pub buttons: u32,
 }
 
@@ -117,6 +118,8 @@ pub struct WheelInput {
     /// Latest raw value of every axis; `None` until the device reported it.
     raw: [Option<i32>; ABS_SLOTS],
     pending_buttons: u32,
+    /// The turn indicator that is on (`INDICATOR_LEFT`, `INDICATOR_RIGHT` or 0).
+    indicator: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -127,6 +130,8 @@ struct WheelKeys {
     park: u16,
     estop: u16,
     reset: u16,
+    indicator_left: u16,
+    indicator_right: u16,
 }
 
 impl WheelInput {
@@ -148,9 +153,12 @@ impl WheelInput {
                 park: params.park_key,
                 estop: params.estop_key,
                 reset: params.reset_key,
+                indicator_left: params.indicator_left_key,
+                indicator_right: params.indicator_right_key,
             },
             raw: [None; ABS_SLOTS],
             pending_buttons: 0,
+            indicator: 0,
         })
     }
 
@@ -172,7 +180,9 @@ impl WheelInput {
     }
 
     /// A key event (EV_KEY `code`; value 1 press, 0 release, 2 auto-repeat). A press of
-    /// a configured key shifts or requests its button; repeats and releases do nothing.
+    /// a configured key shifts or requests its button; a press of an indicator key switches
+    /// that indicator on (and the other off) or, when it is on, off, like a car's indicator
+    /// stalk; repeats and releases do nothing.
     pub fn key_event(&mut self, code: u16, value: i32) {
         if value != 1 || code == 0 {
             return;
@@ -192,6 +202,14 @@ impl WheelInput {
         ] {
             if code == key {
                 self.pending_buttons |= bit;
+            }
+        }
+        for (key, bit) in [
+            (keys.indicator_left, buttons::INDICATOR_LEFT),
+            (keys.indicator_right, buttons::INDICATOR_RIGHT),
+        ] {
+            if code == key {
+                self.indicator = if self.indicator == bit { 0 } else { bit };
             }
         }
     }
@@ -214,7 +232,7 @@ impl WheelInput {
             brake_ratio: pedal(&self.brake),
             clutch_ratio: pedal(&self.clutch),
             gear: self.gear,
-            buttons: core::mem::take(&mut self.pending_buttons),
+            buttons: core::mem::take(&mut self.pending_buttons) | self.indicator,
         }
     }
 }

@@ -195,6 +195,7 @@ pub fn motion_is_finite(motion: &VehicleMotion) -> bool {
         motion.sideslip_rad,
         motion.road_vertical_acceleration_m_s2,
         motion.front_steer_angle_rad,
+        motion.steering_wheel_torque_nm,
     ];
     scalars
         .iter()
@@ -255,7 +256,7 @@ mod tests {
             (0, 0),
             "the publisher stamps these"
         );
-        assert_eq!(header.layout_version, 2);
+        assert_eq!(header.layout_version, 3);
         assert_eq!(out.age_ns, 2 * MS + 40_000 - 1_900_000);
         // Held over ticks without a new sample.
         let held = relay.tick(3, 3 * MS, 3 * MS).motion.unwrap();
@@ -307,7 +308,7 @@ mod tests {
     #[test]
     fn non_finite_numbers_are_never_relayed() {
         type Poke = fn(&mut VehicleMotion, f64);
-        let pokes: [(&str, Poke); 19] = [
+        let pokes: [(&str, Poke); 20] = [
             ("t_s", |m, v| m.t_s = v),
             ("f_x", |m, v| m.specific_force_head_m_s2[0] = v),
             ("f_y", |m, v| m.specific_force_head_m_s2[1] = v),
@@ -327,6 +328,7 @@ mod tests {
             ("sideslip", |m, v| m.sideslip_rad = v),
             ("road", |m, v| m.road_vertical_acceleration_m_s2 = v),
             ("steer", |m, v| m.front_steer_angle_rad = v),
+            ("torque", |m, v| m.steering_wheel_torque_nm = v),
         ];
         let mut relay = relay();
         relay.offer(&motion(MS, 1.0), MS).unwrap();
@@ -347,7 +349,7 @@ mod tests {
             }
         }
         assert_eq!(relay.counters().not_finite, refused);
-        assert_eq!(refused, 19 * 3);
+        assert_eq!(refused, 20 * 3);
         // Only good samples ever came out, and the bad ones did not refresh the hold.
         assert!(relay.tick(3, 21 * MS + 1, 21 * MS + 1).motion.is_none());
     }

@@ -32,7 +32,9 @@
 //! - Aerodynamic drag `½·ρ·c_w·A·u²` and rolling resistance `f_r·(Fz_f + Fz_r)` on the body;
 //!   the rolling resistance fades in linearly below the slip speed floor so that it cannot
 //!   push a stopped car backwards.
-//! - Steering: front road-wheel angle `δ = δ_H / i_L`, limited to the rack's end stop.
+//! - Steering: front road-wheel angle `δ = δ_H / i_L`, limited to the rack's end stop;
+//!   the steering-wheel torque from the front tyres' aligning moments (module [`steering`]),
+//!   and with hands off the steering wheel's own motion instead of the driver's angle.
 //!   The input arrives every 20 ms and is held; every input channel passes a first-order
 //!   low-pass (`input_time_constant_s`, exact discretisation) so that the 20 ms staircase
 //!   does not reach the platform as a jerk train.
@@ -87,6 +89,7 @@ pub mod external_relay;
 mod input_hold;
 mod kinematics;
 mod single_track;
+pub mod steering;
 pub mod two_track;
 mod tyre;
 mod wheel;
@@ -180,6 +183,25 @@ impl VehicleModel {
         match &self.core {
             Core::SingleTrack(model) => model.input_fault_count(),
             Core::TwoTrack(model) => model.input_fault_count(),
+        }
+    }
+
+    /// Let go of the steering wheel (`true`: it turns on its own under the tyres' aligning
+    /// moments, module [`steering`]) or take it again (`false`, the default: the driver's
+    /// angle steers).
+    pub fn set_hands_off(&mut self, hands_off: bool) {
+        match &mut self.core {
+            Core::SingleTrack(model) => model.set_hands_off(hands_off),
+            Core::TwoTrack(model) => model.set_hands_off(hands_off),
+        }
+    }
+
+    /// The steering column after the last tick: the steering-wheel angle and rate the tyres
+    /// saw, the torque felt at the wheel and the tyres' share of it.
+    pub fn steering_column(&self) -> steering::SteeringColumn {
+        match &self.core {
+            Core::SingleTrack(model) => model.steering_column(),
+            Core::TwoTrack(model) => model.steering_column(),
         }
     }
 

@@ -2,6 +2,7 @@
 //! comparison with the 14-DOF two-track model: load-transfer roll and pitch, no road.
 
 use super::*;
+use crate::steering::{FrontTyre, SteeringColumn, SteeringConstants};
 
 /// Constants derived once from the parameters.
 #[derive(Debug, Clone, Copy)]
@@ -49,6 +50,7 @@ struct Constants {
     input_gain: f64,
     slip_speed_floor_m_s: f64,
     head_m: [f64; 3],
+    steering: SteeringConstants,
 }
 
 impl Constants {
@@ -112,6 +114,13 @@ impl Constants {
             input_gain,
             slip_speed_floor_m_s: params.slip_speed_floor_m_s,
             head_m: params.head_position_m,
+            steering: SteeringConstants::new(
+                &params.steering,
+                params.wheel_radius_m,
+                params.two_track.tyre_vertical_stiffness_n_m,
+                params.steering_ratio,
+                params.front_steer_limit_rad(),
+            ),
         }
     }
 
@@ -173,6 +182,8 @@ pub(crate) struct State {
     pub(crate) pitch_acceleration_rad_s2: f64,
     /// The last accepted input, held over a rejected field.
     pub(crate) held: HeldInput,
+    /// The steering column (the angle the tyres see, the felt torque).
+    pub(crate) column: SteeringColumn,
 }
 
 /// The single-track core: a pure core, stepped once per tick with the held driver input.
@@ -252,6 +263,16 @@ impl SingleTrackModel {
         self.input_faults
     }
 
+    /// Let go of the steering wheel or take it again (see [`VehicleModel::set_hands_off`]).
+    pub fn set_hands_off(&mut self, hands_off: bool) {
+        self.state.column.set_hands_off(hands_off);
+    }
+
+    /// The steering column after the last tick.
+    pub fn steering_column(&self) -> SteeringColumn {
+        self.state.column
+    }
+
     /// Check the input (see [`accept_input`]).
     fn accept(&mut self, input: &DriverInput) -> HeldInput {
         let held = accept_input(input, &self.state.held, &mut self.input_faults);
@@ -285,8 +306,9 @@ impl SingleTrackModel {
         s.brake_ratio += k.input_gain * (held.brake_ratio - s.brake_ratio);
         s.clutch_ratio += k.input_gain * (held.clutch_ratio - s.clutch_ratio);
 
-        let steer_rad = (s.steering_wheel_angle_rad / k.steering_ratio)
-            .clamp(-k.steer_limit_rad, k.steer_limit_rad);
+        let wheel_angle_rad = s.column.angle_for_substep(s.steering_wheel_angle_rad, h);
+        let steer_rad =
+            (wheel_angle_rad / k.steering_ratio).clamp(-k.steer_limit_rad, k.steer_limit_rad);
         let (sin_steer, cos_steer) = steer_rad.sin_cos();
 
         let transfer_n = k.mass_kg * s.acceleration_x_m_s2 * k.cg_height_m / k.wheelbase_m;
@@ -326,6 +348,20 @@ impl SingleTrackModel {
             drive_nm: 0.0,
             brake_nm: s.brake_ratio * k.max_brake_rear_nm,
         });
+
+        // The axle's tyre stands for two equal wheels: each carries half of it.
+        let (cornering_n_rad, peak_n) = k
+            .tyre
+            .cornering_stiffness_and_peak_n(k.lateral_b_front, 0.5 * load_front_n);
+        let moment_nm = k.steering.steer_axis_moment_nm(&FrontTyre {
+            lateral_force_n: 0.5 * front.lateral_n,
+            slip_angle_rad: slip_angle_front,
+            normal_load_n: 0.5 * load_front_n,
+            cornering_stiffness_n_rad: cornering_n_rad,
+            peak_force_n: peak_n,
+        });
+        s.column
+            .finish_substep(&k.steering, [moment_nm, moment_nm], u, h);
 
         let drag_n = k.drag_n_per_m2_s2 * u * u;
         let rolling_n =
@@ -436,6 +472,7 @@ impl SingleTrackModel {
             road_vertical_acceleration_m_s2: 0.0,
             front_steer_angle_rad: s.front_steer_rad,
             standstill: u32::from(standstill),
+            steering_wheel_torque_nm: s.column.torque_nm,
             ..VehicleMotion::default()
         }
     }

@@ -336,6 +336,7 @@ fn bits(motion: &VehicleMotion) -> Vec<u64> {
         motion.sideslip_rad,
         motion.road_vertical_acceleration_m_s2,
         motion.front_steer_angle_rad,
+        motion.steering_wheel_torque_nm,
     ] {
         out.push(v.to_bits());
     }
@@ -555,4 +556,189 @@ fn violent_driving_on_dry_and_icy_roads_stays_finite_and_bounded() {
             assert!(vehicle.state.front_spin_rad_s >= 0.0 && vehicle.state.rear_spin_rad_s >= 0.0);
         }
     }
+}
+
+/// The front axle's static load, the contact half-length of one front tyre at half of it
+/// (written out: the chord of the tyre's circle at its deflection) and the small-slip trail
+/// a/3 + t_m of the oracle car, m.
+fn oracle_front_trail_m(params: &VehicleParams) -> f64 {
+    let wheelbase = params.wheelbase_m();
+    let wheel_load_n = 0.5 * params.mass_kg * GRAVITY_M_S2 * params.cg_to_rear_axle_m / wheelbase;
+    let deflection_m = wheel_load_n / params.two_track.tyre_vertical_stiffness_n_m;
+    let r = params.wheel_radius_m;
+    let half_length_m = (2.0 * r * deflection_m - deflection_m * deflection_m).sqrt();
+    half_length_m / 3.0 + params.steering.mechanical_trail_m
+}
+
+#[test]
+fn a_small_steady_steer_is_felt_as_the_trail_times_the_front_axle_force() {
+    // Steady state of the linear single track: the front axle carries m·a_y·l_r/L, its
+    // moment about the steer axes is −(a/3 + t_m) times that, through the ratio and shared
+    // with the assist (G at 80 km/h): T = −(a/3 + t_m)·m·a_y·l_r/(L·i·(1 + G)).
+    let params = oracle_params();
+    let mut vehicle = model(&params);
+    let steer_rad = 0.05_f64.to_radians();
+    let mut hold = SpeedHold::new(80.0 / 3.6);
+    let mut motion = VehicleMotion::default();
+    for _ in 0..15_000 {
+        let throttle = hold.throttle(vehicle.speed_m_s());
+        motion = vehicle.step(&input(steer_rad * params.steering_ratio, throttle, 0.0));
+    }
+    let s = vehicle.state;
+    let lateral_m_s2 = s.acceleration_y_m_s2;
+    assert!(lateral_m_s2 > 0.0);
+    let front_axle_n =
+        params.mass_kg * lateral_m_s2 * params.cg_to_rear_axle_m / params.wheelbase_m();
+    let st = &params.steering;
+    let fade = (s.forward_m_s / st.assist_fade_speed_m_s).min(1.0);
+    let gain = st.assist_gain_parking + (st.assist_gain_high_speed - st.assist_gain_parking) * fade;
+    let expected_nm =
+        -oracle_front_trail_m(&params) * front_axle_n / (params.steering_ratio * (1.0 + gain));
+    assert!(
+        relative_error(motion.steering_wheel_torque_nm, expected_nm) < 0.01,
+        "torque {} N·m, expected {expected_nm} N·m (a_y {lateral_m_s2} m/s²)",
+        motion.steering_wheel_torque_nm
+    );
+    assert_eq!(
+        motion.steering_wheel_torque_nm,
+        vehicle.steering_column().torque_nm
+    );
+}
+
+/// The linearised single track with its steering column, hands off, at forward speed `u`:
+/// states (v, r, θ, θ̇), `ẋ = f(x)`, in the oracle car's own stiffnesses.
+fn linear_car_and_column(params: &VehicleParams, u: f64, x: [f64; 4]) -> [f64; 4] {
+    let wheelbase = params.wheelbase_m();
+    let (l_f, l_r) = (params.cg_to_front_axle_m, params.cg_to_rear_axle_m);
+    let per_unit = params.tyre_c * params.tyre_d * params.road_friction_coefficient;
+    let weight = params.mass_kg * GRAVITY_M_S2;
+    let c_f = per_unit * params.tyre_lateral_b_front * weight * l_r / wheelbase;
+    let c_r = per_unit * params.tyre_lateral_b_rear * weight * l_f / wheelbase;
+    let [v, r, angle, rate] = x;
+    let alpha_f = angle / params.steering_ratio - (v + l_f * r) / u;
+    let alpha_r = -(v - l_r * r) / u;
+    let (f_f, f_r) = (c_f * alpha_f, c_r * alpha_r);
+    let st = &params.steering;
+    [
+        (f_f + f_r) / params.mass_kg - u * r,
+        (l_f * f_f - l_r * f_r) / params.yaw_inertia_kg_m2,
+        rate,
+        (-oracle_front_trail_m(params) * f_f / params.steering_ratio - st.damping_nms_rad * rate)
+            / st.inertia_kg_m2,
+    ]
+}
+
+#[test]
+fn a_released_wheel_returns_to_centre_as_the_linearised_car_and_column_predict() {
+    // No friction: the released wheel then rings down like the linear system, which an
+    // independent RK4 integration of the linearised car and column predicts from the state
+    // at the release.
+    let mut params = oracle_params();
+    params.steering.friction_nm = 0.0;
+    let mut vehicle = model(&params);
+    let angle_rad = 1.0_f64.to_radians();
+    let mut hold = SpeedHold::new(80.0 / 3.6);
+    for _ in 0..10_000 {
+        let throttle = hold.throttle(vehicle.speed_m_s());
+        vehicle.step(&input(angle_rad, throttle, 0.0));
+    }
+    vehicle.set_hands_off(true);
+    let s = vehicle.state;
+    let u = s.forward_m_s;
+    let mut x = [
+        s.lateral_m_s,
+        s.yaw_rate_rad_s,
+        s.column.angle_rad,
+        s.column.rate_rad_s,
+    ];
+    assert!((x[2] - angle_rad).abs() < 1e-6 * angle_rad, "{x:?}");
+    let h = 1e-5;
+    let per_tick = (TICK_S / h).round() as usize;
+    let (mut worst, mut peaks_model, mut peaks_linear) = (0.0_f64, Vec::new(), Vec::new());
+    let (mut last_model, mut last_linear) = (0.0, 0.0);
+    for tick in 0..2000 {
+        let throttle = hold.throttle(vehicle.speed_m_s());
+        let motion = vehicle.step(&input(angle_rad, throttle, 0.0));
+        assert_eq!(
+            motion.steering_wheel_torque_nm, 0.0,
+            "hands off: nothing felt"
+        );
+        for _ in 0..per_tick {
+            let k1 = linear_car_and_column(&params, u, x);
+            let k2 =
+                linear_car_and_column(&params, u, std::array::from_fn(|i| x[i] + 0.5 * h * k1[i]));
+            let k3 =
+                linear_car_and_column(&params, u, std::array::from_fn(|i| x[i] + 0.5 * h * k2[i]));
+            let k4 = linear_car_and_column(&params, u, std::array::from_fn(|i| x[i] + h * k3[i]));
+            x = std::array::from_fn(|i| {
+                x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
+        }
+        let column = vehicle.steering_column();
+        worst = worst.max((column.angle_rad - x[2]).abs());
+        if tick > 0 && last_model > 0.0 && column.rate_rad_s <= 0.0 {
+            peaks_model.push(column.angle_rad);
+        }
+        if tick > 0 && last_linear > 0.0 && x[3] <= 0.0 {
+            peaks_linear.push(x[2]);
+        }
+        last_model = column.rate_rad_s;
+        last_linear = x[3];
+    }
+    // The whole 2 s trace within 3 % of the released angle.
+    assert!(
+        worst < 0.03 * angle_rad,
+        "largest difference {:.3e} rad of {angle_rad:.3e} rad",
+        worst
+    );
+    // Back at the centre, and ringing down with the linear system's decrement.
+    let column = vehicle.steering_column();
+    assert!(column.angle_rad.abs() < 0.02 * angle_rad, "{column:?}");
+    assert!(
+        peaks_model.len() >= 2 && peaks_linear.len() >= 2,
+        "{peaks_model:?} {peaks_linear:?}"
+    );
+    let decrement = |peaks: &[f64]| (peaks[0] / peaks[1]).ln();
+    assert!(
+        (decrement(&peaks_model) - decrement(&peaks_linear)).abs() < 0.1 * decrement(&peaks_linear),
+        "decrement {} vs the linear system's {}",
+        decrement(&peaks_model),
+        decrement(&peaks_linear)
+    );
+}
+
+#[test]
+fn the_two_track_car_pulls_a_steered_wheel_back_and_returns_it_when_released() {
+    let params = VehicleParams {
+        initial_speed_m_s: 20.0,
+        ..VehicleParams::default()
+    };
+    let mut vehicle = VehicleModel::new(&params, TICK_S).expect("valid parameters");
+    let mut hold = SpeedHold::new(20.0);
+    let angle_rad = 10.0_f64.to_radians();
+    let mut motion = VehicleMotion::default();
+    for _ in 0..5000 {
+        let throttle = hold.throttle(vehicle.speed_m_s());
+        motion = vehicle.step(&input(angle_rad, throttle, 0.0));
+    }
+    // Steering left at speed: the wheel pulls clockwise, towards the centre.
+    assert!(motion.steering_wheel_torque_nm < 0.0, "{motion:?}");
+    // Per m/s² of lateral acceleration, within what drivers of compact cars feel on centre
+    // (about 0.2–3 N·m per m/s²).
+    let gradient = -motion.steering_wheel_torque_nm / motion.specific_force_head_m_s2[1].abs();
+    assert!((0.2..3.0).contains(&gradient), "{gradient} N·m per m/s²");
+    vehicle.set_hands_off(true);
+    for _ in 0..3000 {
+        let throttle = hold.throttle(vehicle.speed_m_s());
+        motion = vehicle.step(&input(angle_rad, throttle, 0.0));
+    }
+    let column = vehicle.steering_column();
+    assert!(column.angle_rad.abs() < 0.05 * angle_rad, "{column:?}");
+    assert_eq!(motion.steering_wheel_torque_nm, 0.0);
+    // Standing still there is no lateral force and nothing to feel.
+    let mut parked = VehicleModel::new(&VehicleParams::default(), TICK_S).expect("valid");
+    for _ in 0..500 {
+        motion = parked.step(&input(0.0, 0.0, 1.0));
+    }
+    assert!(motion.steering_wheel_torque_nm.abs() < 1e-6, "{motion:?}");
 }

@@ -49,6 +49,18 @@ impl MagicFormula {
         (angle.sin(), slope)
     }
 
+    /// The cornering stiffness `∂F_y/∂α` at zero slip, `μ·D·C·B_y·F_z` (N/rad), and the
+    /// friction-limited peak `μ·D·F_z` (N) at normal load `normal_load_n` with the axle's
+    /// lateral stiffness factor `lateral_b`.
+    pub(crate) fn cornering_stiffness_and_peak_n(
+        &self,
+        lateral_b: f64,
+        normal_load_n: f64,
+    ) -> (f64, f64) {
+        let peak_n = self.friction * self.d * normal_load_n.max(0.0);
+        (peak_n * self.c * lateral_b, peak_n)
+    }
+
     /// Forces at slip ratio `slip_ratio` (−1 locked … +1 spinning), slip angle
     /// `slip_angle_rad` (positive: force to the left) and normal load `normal_load_n` ≥ 0,
     /// with the axle's lateral stiffness factor `lateral_b` (1/rad).
@@ -115,6 +127,8 @@ mod tests {
         let small = 1e-6;
         let force = DRY.forces(8.0, 0.0, small, 5000.0).lateral_n;
         assert!((force / small - 76_000.0).abs() < 1e-3 * 76_000.0);
+        let (stiffness, peak) = DRY.cornering_stiffness_and_peak_n(8.0, 5000.0);
+        assert!((stiffness - 76_000.0).abs() < 1e-9 && (peak - 5000.0).abs() < 1e-9);
         let slope = DRY.forces(8.0, 0.0, 0.0, 5000.0).longitudinal_slope_n;
         assert!((slope - 95_000.0).abs() < 1e-6, "{slope}");
     }

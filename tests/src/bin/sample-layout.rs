@@ -96,6 +96,7 @@ fn samples() -> Map<String, Value> {
             sideslip_rad,
             road_vertical_acceleration_m_s2,
             front_steer_angle_rad,
+            steering_wheel_torque_nm,
             standstill,
             reserved,
         }
@@ -299,6 +300,8 @@ fn main() {
             "park": buttons::PARK,
             "estop": buttons::ESTOP,
             "reset": buttons::RESET,
+            "indicator_left": buttons::INDICATOR_LEFT,
+            "indicator_right": buttons::INDICATOR_RIGHT,
         },
         "constants": {
             "MAX_ACTUATORS": MAX_ACTUATORS,

@@ -40,7 +40,7 @@ impl SampleKind {
     pub fn schema_name(self) -> &'static str {
         match self {
             Self::DriverInput => "efds::DriverInput.v2",
-            Self::VehicleMotion => "efds::VehicleMotion.v2",
+            Self::VehicleMotion => "efds::VehicleMotion.v3",
             Self::PlatformPose => "efds::PlatformPose.v2",
             Self::ActuatorCommand => "efds::ActuatorCommand.v2",
             Self::ApprovedSetpoint => "efds::ApprovedSetpoint.v2",

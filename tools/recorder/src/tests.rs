@@ -160,7 +160,7 @@ fn a_recording_reads_back_with_its_counts_misses_and_state_changes() {
         .find(|c| c.topic == "/vehicle_motion")
         .unwrap();
     assert_eq!((motion.messages, motion.missed), (107, Some(3)));
-    assert_eq!(motion.schema, "efds::VehicleMotion.v2");
+    assert_eq!(motion.schema, "efds::VehicleMotion.v3");
     // Every service is a channel, also those without messages.
     assert_eq!(summary.channels.len(), RECORDED.len());
     // First message at 1.001 s (motion 1), last at 1.750 s (the fault status).

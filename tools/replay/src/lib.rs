@@ -18,7 +18,7 @@ use std::io::Write;
 use efds_config::mca::McaAlgorithm;
 use efds_config::Config;
 use efds_ik::Ik;
-use efds_input::InputCore;
+use efds_input::{DriverSource, InputCore, LaneDeparture, LaneRoad};
 use efds_mca::vestibular::{
     platform_angular_velocity, platform_specific_force, Perceived, Vestibular, VestibularModel,
 };
@@ -61,7 +61,7 @@ pub enum ReplayError {
 }
 
 /// The header line of `trace.csv`.
-pub const TRACE_HEADER: &str = "t_s,f_x_m_s2,f_y_m_s2,f_z_m_s2,roll_rate_rad_s,pitch_rate_rad_s,yaw_rate_rad_s,speed_m_s,platform_roll_rad,platform_pitch_rad,platform_heave_m,stroke1_m,stroke2_m,stroke3_m,steering_wheel_angle_rad,throttle_ratio,brake_ratio,x_m,y_m,vehicle_roll_rad,vehicle_pitch_rad,approved_stroke1_m,approved_stroke2_m,approved_stroke3_m,watchdog_state";
+pub const TRACE_HEADER: &str = "t_s,f_x_m_s2,f_y_m_s2,f_z_m_s2,roll_rate_rad_s,pitch_rate_rad_s,yaw_rate_rad_s,speed_m_s,platform_roll_rad,platform_pitch_rad,platform_heave_m,stroke1_m,stroke2_m,stroke3_m,steering_wheel_angle_rad,throttle_ratio,brake_ratio,x_m,y_m,vehicle_roll_rad,vehicle_pitch_rad,approved_stroke1_m,approved_stroke2_m,approved_stroke3_m,watchdog_state,steering_wheel_torque_nm,ldw_active";
 
 /// What a replay ran, for the caller's summary.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -80,6 +80,10 @@ pub struct ReplaySummary {
     pub final_watchdog_state: Option<WatchdogState>,
     /// Commands the watchdog refused (all limit kinds).
     pub watchdog_limit_hits: u64,
+    /// Lane departure warnings started (docs/wheel.md).
+    pub lane_departure_warnings: u64,
+    /// Ticks during which a lane departure warning vibrated the wheel.
+    pub lane_departure_ticks: u64,
 }
 
 /// Where the vehicle motion comes from.
@@ -502,6 +506,28 @@ pub fn run(
             last_rates: [0.0; 2],
         },
     };
+    // The lane departure warning on the scripted driver's road (a straight road along the
+    // start line for playback and recorded motion).
+    let lane_width_m = config.input.lane_departure.lane_width_m;
+    let road = match &driver {
+        Driver::Pipeline { input, .. } => match input.source() {
+            DriverSource::Scripted(scripted) => LaneRoad::for_path(scripted.path(), lane_width_m),
+            _ => LaneRoad::Straight {
+                first_centre_m: 0.0,
+                width_m: lane_width_m,
+            },
+        },
+        Driver::Recorded { .. } => LaneRoad::Straight {
+            first_centre_m: 0.0,
+            width_m: lane_width_m,
+        },
+    };
+    let mut lane_departure = LaneDeparture::new(
+        &config.input.lane_departure,
+        road,
+        config.vehicle.cg_to_front_axle_m,
+        config.vehicle.two_track.front_track_m,
+    );
     let mut mca = Mca::new(&config.mca, tick_period_s).map_err(|e| setup("MCA")(&e))?;
     let mut ik =
         Ik::with_tick(&config.platform, tick_period_s).map_err(|e| setup("kinematics")(&e))?;
@@ -565,6 +591,8 @@ pub fn run(
             }
         };
         motion.header = SampleHeader::for_sample::<VehicleMotion>(tick, t_origin_ns);
+        let ldw = lane_departure.step(&motion, driver_input.buttons);
+        summary.lane_departure_ticks += u64::from(ldw.active);
         // Relayed as the processes relay them (each sample its own layout version; one
         // simulated clock, so the hops take no time).
         let mut pose = mca.step(&motion);
@@ -610,6 +638,7 @@ pub fn run(
         summary.ticks = tick;
         summary.final_watchdog_state = Some(watchdog.state());
         summary.watchdog_limit_hits = output.status.limit_hits.iter().sum();
+        summary.lane_departure_warnings = lane_departure.warnings();
         if !csv {
             continue;
         }
@@ -617,7 +646,7 @@ pub fn run(
         let w = motion.angular_velocity_rad_s;
         writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t_s,
             f[0],
             f[1],
@@ -643,6 +672,8 @@ pub fn run(
             setpoint.stroke_m[1],
             setpoint.stroke_m[2],
             WatchdogState::from_code(setpoint.watchdog_state).map_or("?", WatchdogState::as_str),
+            motion.steering_wheel_torque_nm,
+            u8::from(ldw.active),
         )?;
     }
     Ok(ReplayRun {

@@ -242,13 +242,15 @@ fn run() -> anyhow::Result<()> {
         }
     );
     println!(
-        "replay: max platform roll {:.2} deg, pitch {:.2} deg; strokes {:.4}..{:.4} m; watchdog {} ({} limit hits)",
+        "replay: max platform roll {:.2} deg, pitch {:.2} deg; strokes {:.4}..{:.4} m; watchdog {} ({} limit hits); lane departure warnings {} ({:.1} s)",
         summary.max_platform_roll_rad.to_degrees(),
         summary.max_platform_pitch_rad.to_degrees(),
         summary.stroke_range_m.0,
         summary.stroke_range_m.1,
         summary.final_watchdog_state.map_or("-", |s| s.as_str()),
-        summary.watchdog_limit_hits
+        summary.watchdog_limit_hits,
+        summary.lane_departure_warnings,
+        summary.lane_departure_ticks as f64 * config.tick_period_s(),
     );
     for line in lines {
         println!("{line}");

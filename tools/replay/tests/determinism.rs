@@ -74,12 +74,21 @@ fn the_trace_has_the_documented_columns_and_moves_the_platform_within_limits() {
     let mut max_speed: f64 = 0.0;
     let mut max_pitch: f64 = 0.0;
     let mut min_fx: f64 = 0.0;
+    // Every column is a number but the watchdog's state (a name).
+    let state = column("watchdog_state");
     for line in lines {
         let values: Vec<f64> = line
             .split(',')
-            .take(header.len() - 1)
-            .map(|v| v.parse().expect("number"))
+            .enumerate()
+            .map(|(index, v)| {
+                if index == state {
+                    0.0
+                } else {
+                    v.parse().expect("number")
+                }
+            })
             .collect();
+        assert_eq!(values.len(), header.len(), "{line}");
         max_speed = max_speed.max(values[speed]);
         max_pitch = max_pitch.max(values[pitch]);
         min_fx = min_fx.min(values[fx]);

@@ -4,32 +4,22 @@
 //! 0–350 mm, the watchdog never refuses a command; MCA 2 cues braking sooner than MCA 1
 //! (the dissertation's finding, ch. 4.2.3) by the delay metric.
 
-use efds_config::input::{InputSourceKind, Scenario};
+mod common;
+
 use efds_config::mca::McaAlgorithm;
-use efds_config::Config;
-use efds_replay::{cue_quality, run, CueQuality, MotionSource, ReplayOptions, ReplaySummary};
+use efds_replay::{cue_quality, CueQuality, ReplaySummary};
 
 const MAX_TILT_RAD: f64 = 7.0 * std::f64::consts::PI / 180.0;
 
 fn replay(scenario: &str, algorithm: McaAlgorithm, duration_s: f64) -> (ReplaySummary, CueQuality) {
-    let mut config = Config::default();
-    config.input.source = InputSourceKind::Scripted;
-    config.input.scenario = Scenario::from_name(scenario).expect("a scenario name");
-    config.input.lane_change_speed_km_h = 80.0;
-    // The run-up must leave the speed controller time to settle at 80 km/h.
-    config.input.run_up_m = 250.0;
-    config.input.braking_speed_km_h = 100.0;
-    config.mca.algorithm = algorithm;
-    config.validate().expect("valid config");
-    let mut trace = Vec::new();
-    let run = run(
-        &config,
-        MotionSource::Pipeline { csv_text: None },
-        &ReplayOptions::default(),
-        duration_s,
-        &mut trace,
-    )
-    .expect("replay runs");
+    let config = common::scripted_config(scenario, |config| {
+        config.input.lane_change_speed_km_h = 80.0;
+        // The run-up must leave the speed controller time to settle at 80 km/h.
+        config.input.run_up_m = 250.0;
+        config.input.braking_speed_km_h = 100.0;
+        config.mca.algorithm = algorithm;
+    });
+    let (run, _) = common::run_pipeline(&config, duration_s);
     let quality = cue_quality(run.recording.as_ref().expect("recorded"));
     (run.summary, quality)
 }

@@ -80,6 +80,7 @@ use efds_config::VehicleParams;
 use efds_ride::surface::{FlatRoad, RoadSurface, RoadTrack};
 use shared_types::{DriverInput, VehicleMotion};
 
+use crate::steering::{FrontTyre, SteeringColumn, SteeringConstants};
 use crate::tyre::MagicFormula;
 use crate::wheel::{SpinStep, WheelInput};
 use crate::{
@@ -157,6 +158,7 @@ struct Constants {
     input_gain: f64,
     slip_speed_floor_m_s: f64,
     head_m: [f64; 3],
+    steering: SteeringConstants,
 }
 
 impl Constants {
@@ -248,6 +250,13 @@ impl Constants {
             input_gain,
             slip_speed_floor_m_s: params.slip_speed_floor_m_s,
             head_m: params.head_position_m,
+            steering: SteeringConstants::new(
+                &params.steering,
+                params.wheel_radius_m,
+                t.tyre_vertical_stiffness_n_m,
+                params.steering_ratio,
+                params.front_steer_limit_rad(),
+            ),
         }
     }
 
@@ -342,6 +351,8 @@ struct State {
     normal_load_n: [f64; WHEELS],
     /// The last accepted input, held over a rejected field.
     held: HeldInput,
+    /// The steering column (the angle the tyres see, the felt torque).
+    column: SteeringColumn,
 }
 
 /// The 14-DOF two-track model: a pure core, stepped once per tick.
@@ -457,6 +468,17 @@ impl TwoTrackModel {
         self.input_faults
     }
 
+    /// Let go of the steering wheel or take it again (see
+    /// [`crate::VehicleModel::set_hands_off`]).
+    pub fn set_hands_off(&mut self, hands_off: bool) {
+        self.state.column.set_hands_off(hands_off);
+    }
+
+    /// The steering column after the last tick.
+    pub fn steering_column(&self) -> SteeringColumn {
+        self.state.column
+    }
+
     fn substep(&mut self, held: &HeldInput) {
         let k = self.constants;
         let h = k.substep_s;
@@ -468,8 +490,9 @@ impl TwoTrackModel {
         s.throttle_ratio += k.input_gain * (held.throttle_ratio - s.throttle_ratio);
         s.brake_ratio += k.input_gain * (held.brake_ratio - s.brake_ratio);
         s.clutch_ratio += k.input_gain * (held.clutch_ratio - s.clutch_ratio);
-        let steer_rad = (s.steering_wheel_angle_rad / k.steering_ratio)
-            .clamp(-k.steer_limit_rad, k.steer_limit_rad);
+        let wheel_angle_rad = s.column.angle_for_substep(s.steering_wheel_angle_rad, h);
+        let steer_rad =
+            (wheel_angle_rad / k.steering_ratio).clamp(-k.steer_limit_rad, k.steer_limit_rad);
         let (sin_steer, cos_steer) = steer_rad.sin_cos();
 
         let (sin_roll, cos_roll) = s.roll_rad.sin_cos();
@@ -521,6 +544,8 @@ impl TwoTrackModel {
         let mut force_x_n = [0.0; WHEELS];
         let mut force_y_n = [0.0; WHEELS];
         let mut new_spin = [0.0; WHEELS];
+        // The front wheels' moments about their steer axes (left, right), N·m.
+        let mut steer_axis_nm = [0.0; 2];
         for i in 0..WHEELS {
             let contact_x = u - yaw_rate * k.wheel_y_m[i];
             let contact_y = v + yaw_rate * k.wheel_x_m[i];
@@ -532,8 +557,9 @@ impl TwoTrackModel {
             let wheel_forward = contact_x * cos_d + contact_y * sin_d;
             let wheel_lateral = -contact_x * sin_d + contact_y * cos_d;
             let slip_angle = (-wheel_lateral / wheel_forward.abs().max(floor)).atan();
+            let tyre = k.tyre_at(load_n[i]);
             let step = k.spin.step(
-                &k.tyre_at(load_n[i]),
+                &tyre,
                 &WheelInput {
                     spin_rad_s: s.spin_rad_s[i],
                     wheel_forward_m_s: wheel_forward,
@@ -546,6 +572,18 @@ impl TwoTrackModel {
                 },
             );
             new_spin[i] = step.spin_rad_s;
+            if FRONT[i] {
+                let (cornering_n_rad, peak_n) =
+                    tyre.cornering_stiffness_and_peak_n(k.lateral_b[i], load_n[i]);
+                steer_axis_nm[usize::from(k.wheel_y_m[i] < 0.0)] =
+                    k.steering.steer_axis_moment_nm(&FrontTyre {
+                        lateral_force_n: step.lateral_n,
+                        slip_angle_rad: slip_angle,
+                        normal_load_n: load_n[i],
+                        cornering_stiffness_n_rad: cornering_n_rad,
+                        peak_force_n: peak_n,
+                    });
+            }
             force_x_n[i] = step.longitudinal_n * cos_d - step.lateral_n * sin_d;
             force_y_n[i] = step.longitudinal_n * sin_d + step.lateral_n * cos_d;
         }
@@ -648,6 +686,7 @@ impl TwoTrackModel {
         s.position_y_m += h * (s.forward_m_s * sin_yaw + s.lateral_m_s * cos_yaw);
         s.travelled_m += h * s.forward_m_s;
 
+        s.column.finish_substep(&k.steering, steer_axis_nm, u, h);
         s.front_steer_rad = steer_rad;
         s.acceleration_m_s2 = [acceleration_x, acceleration_y, acceleration_z];
         s.omega_dot_rad_s2 = omega_dot;
@@ -709,6 +748,7 @@ impl TwoTrackModel {
             road_vertical_acceleration_m_s2: road.specific_force_head_m_s2[2],
             front_steer_angle_rad: s.front_steer_rad,
             standstill: u32::from(standstill),
+            steering_wheel_torque_nm: s.column.torque_nm,
             ..VehicleMotion::default()
         }
     }
