@@ -20,6 +20,7 @@ pub mod course;
 pub mod device;
 mod error;
 pub mod force_feedback;
+pub mod haptics;
 pub mod lane_departure;
 pub mod playback;
 pub mod scripted;
