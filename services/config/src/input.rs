@@ -195,9 +195,10 @@ pub struct InputParams in "input" |s| {
 
 config_section! {
 /// `[input.lane_departure]`: the lane departure warning (docs/wheel.md): when a front wheel
-/// leaves its lane on the scenario's road, the steering wheel vibrates. The dissertation's
-/// experiment (ch. 4) vibrated the wheel on leaving the lane and prints no pattern: the
-/// vibration below is a documented choice in the range production systems use.
+/// leaves its lane on the scenario's road, a warning starts (the wheel's vibration comes
+/// with the force-feedback stage, not built yet). The dissertation's experiment (ch. 4)
+/// vibrated the wheel on leaving the lane and prints no pattern or duration: the duration
+/// below is a documented choice.
 pub struct LaneDepartureParams in "input.lane_departure" |s| {
     /// Whether the warning runs.
     enabled: bool = true;
@@ -209,11 +210,7 @@ pub struct LaneDepartureParams in "input.lane_departure" |s| {
     /// Warn already when a front wheel's predicted time to the line falls below this, s
     /// (0: warn when it crosses the line).
     warning_time_to_line_crossing_s: f64 = 0.0, in_range(0.0, 5.0);
-    /// Vibration frequency at the steering wheel, Hz.
-    vibration_frequency_hz: f64 = 30.0, above(0.0, 200.0);
-    /// Vibration amplitude at the steering wheel, N·m.
-    vibration_amplitude_nm: f64 = 1.5, in_range(0.0, 20.0);
-    /// How long one warning vibrates, s.
+    /// How long one warning lasts (vibrates the wheel, once force feedback is built), s.
     vibration_duration_s: f64 = 1.0, above(0.0, 10.0);
 }
 }

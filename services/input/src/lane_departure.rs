@@ -89,10 +89,15 @@ impl LaneRoad {
     /// The lane of world point `p` (0 = the first lane, 1 the one to its left, −1 to its
     /// right) and its lateral coordinate relative to that lane's centre, m.
     pub fn lane_of(&self, p: [f64; 2]) -> (i64, f64) {
+        let (lane, lateral_m) = self.lane_and_lateral_m(p);
+        (lane, lateral_m - lane as f64 * self.width_m())
+    }
+
+    /// The lane of world point `p` and its lateral coordinate on the road, m.
+    fn lane_and_lateral_m(&self, p: [f64; 2]) -> (i64, f64) {
         let (lateral_m, width_m) = self.lateral_and_width_m(p);
-        let lane = (lateral_m / width_m + 0.5).floor();
         // Far beyond any road the index saturates (`as` clamps; a NaN gives 0).
-        (lane as i64, lateral_m - lane * width_m)
+        ((lateral_m / width_m + 0.5).floor() as i64, lateral_m)
     }
 
     /// The lane width, m.
@@ -200,9 +205,9 @@ impl LaneDeparture {
         let mut lanes = [0_i64; 2];
         let mut laterals = [0.0_f64; 2];
         for wheel in 0..2 {
-            let (lane, offset_m) = self.road.lane_of(self.wheel_position_m(motion, wheel));
-            lanes[wheel] = lane;
-            laterals[wheel] = lane as f64 * self.road.width_m() + offset_m;
+            (lanes[wheel], laterals[wheel]) = self
+                .road
+                .lane_and_lateral_m(self.wheel_position_m(motion, wheel));
         }
         let mut event = None;
         if let Some((last_lanes, last_laterals, last_t_s)) = self.last {

@@ -377,6 +377,21 @@ t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,gear,buttons
         assert_eq!((row.gear, row.clutch_ratio, row.buttons), (1, 0.0, 0));
     }
 
+    #[test]
+    fn a_recorded_drive_may_carry_the_turn_indicators() {
+        // 16 left, 32 right (shared_types::buttons), with a start (1) on the first row.
+        let text = "t_s,steering_wheel_angle_rad,throttle_ratio,brake_ratio,buttons\n0,0,0,0,17\n0.02,0,0,0,32\n";
+        let playback = CsvPlayback::from_csv_str(text).unwrap();
+        let buttons: Vec<u32> = playback.rows().iter().map(|row| row.buttons).collect();
+        assert_eq!(
+            buttons,
+            [
+                buttons::START | buttons::INDICATOR_LEFT,
+                buttons::INDICATOR_RIGHT
+            ]
+        );
+    }
+
     fn error_text(text: &str) -> String {
         CsvPlayback::from_csv_str(text).unwrap_err().to_string()
     }

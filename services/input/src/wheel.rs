@@ -335,6 +335,28 @@ mod tests {
     }
 
     #[test]
+    fn indicator_keys_switch_one_indicator_on_or_off_and_it_stays_in_every_output() {
+        let params = WheelParams {
+            indicator_left_key: 0x122,
+            indicator_right_key: 0x123,
+            ..WheelParams::default()
+        };
+        let mut wheel = WheelInput::new(&params).unwrap();
+        assert_eq!(wheel.controls().buttons, 0);
+        wheel.key_event(0x122, 1);
+        wheel.key_event(0x122, 0); // the release changes nothing
+        wheel.key_event(0x122, 2); // nor does an auto-repeat
+                                   // A level, not an edge: reported in every output while it is on.
+        assert_eq!(wheel.controls().buttons, buttons::INDICATOR_LEFT);
+        assert_eq!(wheel.controls().buttons, buttons::INDICATOR_LEFT);
+        // The right one replaces it; pressing it again switches it off.
+        wheel.key_event(0x123, 1);
+        assert_eq!(wheel.controls().buttons, buttons::INDICATOR_RIGHT);
+        wheel.key_event(0x123, 1);
+        assert_eq!(wheel.controls().buttons, 0);
+    }
+
+    #[test]
     fn wheel_maps_events_to_controls_with_lock_and_buttons() {
         let mut params = WheelParams {
             lock_to_lock_deg: 900.0,

@@ -18,6 +18,7 @@ use std::io::Write;
 use efds_config::mca::McaAlgorithm;
 use efds_config::Config;
 use efds_ik::Ik;
+use efds_input::course::ReferencePath;
 use efds_input::{DriverSource, InputCore, LaneDeparture, LaneRoad};
 use efds_mca::vestibular::{
     platform_angular_velocity, platform_specific_force, Perceived, Vestibular, VestibularModel,
@@ -508,23 +509,17 @@ pub fn run(
     };
     // The lane departure warning on the scripted driver's road (a straight road along the
     // start line for playback and recorded motion).
-    let lane_width_m = config.input.lane_departure.lane_width_m;
-    let road = match &driver {
+    let start_line = ReferencePath::Straight { lateral_m: 0.0 };
+    let path = match &driver {
         Driver::Pipeline { input, .. } => match input.source() {
-            DriverSource::Scripted(scripted) => LaneRoad::for_path(scripted.path(), lane_width_m),
-            _ => LaneRoad::Straight {
-                first_centre_m: 0.0,
-                width_m: lane_width_m,
-            },
+            DriverSource::Scripted(scripted) => scripted.path(),
+            _ => &start_line,
         },
-        Driver::Recorded { .. } => LaneRoad::Straight {
-            first_centre_m: 0.0,
-            width_m: lane_width_m,
-        },
+        Driver::Recorded { .. } => &start_line,
     };
     let mut lane_departure = LaneDeparture::new(
         &config.input.lane_departure,
-        road,
+        LaneRoad::for_path(path, config.input.lane_departure.lane_width_m),
         config.vehicle.cg_to_front_axle_m,
         config.vehicle.two_track.front_track_m,
     );
