@@ -322,6 +322,46 @@ class StageHeartbeat(_Sample):
     ]
 
 
+class LaneDepartureWarning(_Sample):
+    """A lane departure warning, published by the input process once, when it starts."""
+
+    _type_name_ = "efds::LaneDepartureWarning.v1"
+    LAYOUT_VERSION = 1
+    _fields_ = [
+        ("header", SampleHeader),
+        ("t_vehicle_s", _f64),
+        ("lateral_position_m", _f64),
+        ("time_to_line_crossing_s", _f64),
+        ("speed_m_s", _f64),
+        ("duration_s", _f64),
+        ("count", _u64),
+        ("wheel", _u32),
+        ("side", _i32),
+    ]
+
+
+class WheelFeedback(_Sample):
+    """The force the input process's haptics loop put on the driver's wheel, every step."""
+
+    _type_name_ = "efds::WheelFeedback.v1"
+    LAYOUT_VERSION = 1
+    _fields_ = [
+        ("header", SampleHeader),
+        ("model_torque_nm", _f64),
+        ("filtered_torque_nm", _f64),
+        ("vibration_nm", _f64),
+        ("torque_nm", _f64),
+        ("fade", _f64),
+        ("lateness_ns", _u64),
+        ("steps", _u64),
+        ("device_errors", _u64),
+        ("level", _i32),
+        ("warning_active", _u32),
+        ("output", _u32),
+        ("watchdog_state", _u32),
+    ]
+
+
 #: Every layout with an iceoryx2 type name, in the order of samples.rs.
 LAYOUTS: Tuple[Type[_Layout], ...] = (
     SampleHeader,
@@ -336,6 +376,8 @@ LAYOUTS: Tuple[Type[_Layout], ...] = (
     PlcStatus,
     OperatorCommand,
     StageHeartbeat,
+    LaneDepartureWarning,
+    WheelFeedback,
 )
 
 #: Every sample (a ``SampleHeader`` first, a layout version, a service).
@@ -413,6 +455,10 @@ SUPERVISOR_HEARTBEAT = _spec("supervisor_heartbeat", 1, 4, 4)
 #: Emergency stops of the operator (``OperatorCommand``, kind e-stop) to the watchdog, apart
 #: from every other operator command so that no flood can push one out of a buffer.
 OPERATOR_ESTOP = _spec("operator_estop", 4, 4, 16)
+#: Lane departure warnings (one sample per warning) from the input process.
+LANE_DEPARTURE_WARNING = _spec("lane_departure_warning", 1, 6, 16)
+#: The force on the driver's wheel, every step of the input process's haptics loop.
+WHEEL_FEEDBACK = _spec("wheel_feedback", 1, 6, 4)
 
 #: Every service of a pipeline.
 ALL_SERVICES: Tuple[ServiceSpec, ...] = (
@@ -428,6 +474,8 @@ ALL_SERVICES: Tuple[ServiceSpec, ...] = (
     VEHICLE_MOTION_EXTERNAL,
     SUPERVISOR_HEARTBEAT,
     OPERATOR_ESTOP,
+    LANE_DEPARTURE_WARNING,
+    WHEEL_FEEDBACK,
 )
 
 DriverInput.SERVICE = DRIVER_INPUT
@@ -439,6 +487,8 @@ WatchdogStatus.SERVICE = WATCHDOG_STATUS
 PlcStatus.SERVICE = PLC_STATUS
 OperatorCommand.SERVICE = OPERATOR_COMMAND
 StageHeartbeat.SERVICE = STAGE_HEARTBEAT
+LaneDepartureWarning.SERVICE = LANE_DEPARTURE_WARNING
+WheelFeedback.SERVICE = WHEEL_FEEDBACK
 
 # --------------------------------------------------------------------------------------
 # Codes (shared-types/src/codes.rs): name → code, the names of reports and logs.
@@ -524,6 +574,7 @@ CODES: Dict[str, Dict[str, int]] = {
         "plc-udp": 5,
     },
     "SchedPolicy": {"other": 0, "fifo": 1},
+    "WheelOutput": {"record": 0, "wheel": 1, "wheel-lost": 2},
 }
 
 

@@ -289,6 +289,19 @@ coded_enum! {
     }
 }
 
+coded_enum! {
+    /// Where the haptics loop's force goes ([`crate::WheelFeedback::output`]).
+    WheelOutput {
+        /// Into the `wheel_feedback` samples only (`[input.haptics] output = "record"`).
+        Record = 0 => "record",
+        /// To the wheel, which takes it.
+        Wheel = 1 => "wheel",
+        /// To the wheel, which is gone or refused an update: nothing reaches it until it
+        /// is back.
+        WheelLost = 2 => "wheel-lost",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

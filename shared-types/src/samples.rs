@@ -468,6 +468,77 @@ pub struct StageHeartbeat {
 }
 impl_sample!(StageHeartbeat, 2, 120);
 
+/// A lane departure warning, published by the input process once, at the input period it
+/// starts in (the recording's event of each warning).
+#[repr(C)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
+#[type_name("efds::LaneDepartureWarning.v1")]
+pub struct LaneDepartureWarning {
+    /// Common header (the vehicle tick of the motion the crossing was found in).
+    pub header: SampleHeader,
+    /// Vehicle time of that motion, s.
+    pub t_vehicle_s: f64,
+    /// The centre of gravity's lateral position relative to its lane's centre, m (positive
+    /// left).
+    pub lateral_position_m: f64,
+    /// The wheel's predicted time to the line at the warning, s (0 once it crossed).
+    pub time_to_line_crossing_s: f64,
+    /// Speed, m/s.
+    pub speed_m_s: f64,
+    /// How long the wheel vibrates, s.
+    pub duration_s: f64,
+    /// Warnings of this run so far, this one included.
+    pub count: u64,
+    /// Which front wheel crossed: 0 left, 1 right.
+    pub wheel: u32,
+    /// +1 leaving the lane to the left, −1 to the right.
+    pub side: i32,
+}
+impl_sample!(LaneDepartureWarning, 1, 104);
+
+/// The force the haptics loop of the input process put on the driver's wheel, every step
+/// of that loop (`[input.haptics] rate_hz`).
+#[repr(C)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
+#[type_name("efds::WheelFeedback.v1")]
+pub struct WheelFeedback {
+    /// Common header (the vehicle tick of the motion the torque came from, 0 before the
+    /// first; `t_input_publish_ns` that motion's publish time, `t_input_receive_ns` when
+    /// this step woke).
+    pub header: SampleHeader,
+    /// The vehicle model's steering-wheel torque, N·m, positive counter-clockwise (0
+    /// without fresh motion).
+    pub model_torque_nm: f64,
+    /// That torque after the loop's low-pass (`torque_filter_hz`), N·m.
+    pub filtered_torque_nm: f64,
+    /// The lane departure warning's vibration, before gain and fade, N·m.
+    pub vibration_nm: f64,
+    /// The torque sent to the wheel after gain, fade and the hard limit, N·m.
+    pub torque_nm: f64,
+    /// The fade factor, 0 (no force) … 1.
+    pub fade: f64,
+    /// This step's timer lateness (wake-up minus deadline), ns.
+    pub lateness_ns: u64,
+    /// Steps of the loop so far, this one included.
+    pub steps: u64,
+    /// Updates the device refused so far (each one ends the device's use until it is back).
+    pub device_errors: u64,
+    /// The constant effect's level sent to the device (−0x7FFF…0x7FFF).
+    pub level: i32,
+    /// 1 while a lane departure warning vibrates the wheel, else 0.
+    pub warning_active: u32,
+    /// Where the force goes, [`crate::WheelOutput`] code.
+    pub output: u32,
+    /// The state of the newest watchdog status this step took, [`crate::WatchdogState`]
+    /// code; u32::MAX before the first.
+    pub watchdog_state: u32,
+}
+impl_sample!(WheelFeedback, 1, 128);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -493,6 +564,8 @@ mod tests {
         check::<PlcStatus>("PlcStatus");
         check::<OperatorCommand>("OperatorCommand");
         check::<StageHeartbeat>("StageHeartbeat");
+        check::<LaneDepartureWarning>("LaneDepartureWarning");
+        check::<WheelFeedback>("WheelFeedback");
     }
 
     /// A relayed header keeps tick and origin, carries the hop's two ends, and takes the

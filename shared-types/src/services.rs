@@ -133,6 +133,10 @@ pub const SUPERVISOR_HEARTBEAT: ServiceSpec = spec("supervisor_heartbeat", 1, 4,
 /// samples are dropped on overflow) but can never push an e-stop out of this one, which
 /// the watchdog drains first.
 pub const OPERATOR_ESTOP: ServiceSpec = spec("operator_estop", 4, 4, 16);
+/// Lane departure warnings: input → monitors (the recording's events), one per warning.
+pub const LANE_DEPARTURE_WARNING: ServiceSpec = spec("lane_departure_warning", 1, 6, 16);
+/// The force on the driver's wheel: the input process's haptics loop → monitors.
+pub const WHEEL_FEEDBACK: ServiceSpec = spec("wheel_feedback", 1, 6, 4);
 /// The `stage` code of the supervisor's heartbeats (not a [`crate::StageId`]).
 pub const SUPERVISOR_STAGE_CODE: u32 = 100;
 
@@ -163,6 +167,12 @@ impl Carried for OperatorCommand {
 impl Carried for StageHeartbeat {
     const SERVICE: ServiceSpec = STAGE_HEARTBEAT;
 }
+impl Carried for LaneDepartureWarning {
+    const SERVICE: ServiceSpec = LANE_DEPARTURE_WARNING;
+}
+impl Carried for WheelFeedback {
+    const SERVICE: ServiceSpec = WHEEL_FEEDBACK;
+}
 
 /// Every service of a pipeline, for the supervisor that creates them all.
 pub const ALL_SERVICES: &[ServiceSpec] = &[
@@ -178,6 +188,8 @@ pub const ALL_SERVICES: &[ServiceSpec] = &[
     VEHICLE_MOTION_EXTERNAL,
     SUPERVISOR_HEARTBEAT,
     OPERATOR_ESTOP,
+    LANE_DEPARTURE_WARNING,
+    WHEEL_FEEDBACK,
 ];
 
 #[cfg(test)]

@@ -20,10 +20,10 @@ use efds_runtime::ports::{
 };
 use efds_runtime::signals::ShutdownFlag;
 use shared_types::{
-    ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, OperatorCommandKind,
-    PlatformPose, PlcState, PlcStatus, SampleHeader, StageHeartbeat, StageId, VehicleMotion,
-    WatchdogState, WatchdogStatus, OPERATOR_ESTOP, SUPERVISOR_HEARTBEAT, SUPERVISOR_STAGE_CODE,
-    VEHICLE_MOTION_EXTERNAL,
+    ActuatorCommand, ApprovedSetpoint, DriverInput, LaneDepartureWarning, OperatorCommand,
+    OperatorCommandKind, PlatformPose, PlcState, PlcStatus, SampleHeader, StageHeartbeat, StageId,
+    VehicleMotion, WatchdogState, WatchdogStatus, WheelFeedback, OPERATOR_ESTOP,
+    SUPERVISOR_HEARTBEAT, SUPERVISOR_STAGE_CODE, VEHICLE_MOTION_EXTERNAL,
 };
 
 use children::{Child, ChildSpec};
@@ -112,6 +112,8 @@ fn create_services(node: &Node<Ipc>, scope: ServiceScope<'_>) -> anyhow::Result<
             Box::new(SampleService::<PlatformPose>::create(node, scope)?),
             Box::new(SampleService::<ActuatorCommand>::create(node, scope)?),
             Box::new(SampleService::<ApprovedSetpoint>::create(node, scope)?),
+            Box::new(SampleService::<LaneDepartureWarning>::create(node, scope)?),
+            Box::new(SampleService::<WheelFeedback>::create(node, scope)?),
             Box::new(SampleService::<OperatorCommand>::create_as(
                 node,
                 scope,

@@ -235,6 +235,38 @@ fn samples() -> Map<String, Value> {
             ready,
         }
     );
+    layout!(
+        map,
+        LaneDepartureWarning {
+            header,
+            t_vehicle_s,
+            lateral_position_m,
+            time_to_line_crossing_s,
+            speed_m_s,
+            duration_s,
+            count,
+            wheel,
+            side,
+        }
+    );
+    layout!(
+        map,
+        WheelFeedback {
+            header,
+            model_torque_nm,
+            filtered_torque_nm,
+            vibration_nm,
+            torque_nm,
+            fade,
+            lateness_ns,
+            steps,
+            device_errors,
+            level,
+            warning_active,
+            output,
+            watchdog_state,
+        }
+    );
     map
 }
 
@@ -286,6 +318,7 @@ fn codes() -> Map<String, Value> {
         StartRefusal,
         StageId,
         SchedPolicy,
+        WheelOutput,
     );
     map
 }

@@ -5,11 +5,11 @@
 use schemars::generate::SchemaSettings;
 use schemars::JsonSchema;
 use shared_types::{
-    ActuatorCommand, ApprovedSetpoint, DriverInput, OperatorCommand, PlatformPose, PlcStatus,
-    ServiceSpec, StageHeartbeat, VehicleMotion, WatchdogStatus, ACTUATOR_COMMAND,
-    APPROVED_SETPOINT, DRIVER_INPUT, OPERATOR_COMMAND, OPERATOR_ESTOP, PLATFORM_POSE, PLC_STATUS,
-    STAGE_HEARTBEAT, SUPERVISOR_HEARTBEAT, VEHICLE_MOTION, VEHICLE_MOTION_EXTERNAL,
-    WATCHDOG_STATUS,
+    ActuatorCommand, ApprovedSetpoint, DriverInput, LaneDepartureWarning, OperatorCommand,
+    PlatformPose, PlcStatus, ServiceSpec, StageHeartbeat, VehicleMotion, WatchdogStatus,
+    WheelFeedback, ACTUATOR_COMMAND, APPROVED_SETPOINT, DRIVER_INPUT, LANE_DEPARTURE_WARNING,
+    OPERATOR_COMMAND, OPERATOR_ESTOP, PLATFORM_POSE, PLC_STATUS, STAGE_HEARTBEAT,
+    SUPERVISOR_HEARTBEAT, VEHICLE_MOTION, VEHICLE_MOTION_EXTERNAL, WATCHDOG_STATUS, WHEEL_FEEDBACK,
 };
 
 /// The sample type a channel carries.
@@ -33,6 +33,10 @@ pub enum SampleKind {
     OperatorCommand,
     /// [`StageHeartbeat`].
     StageHeartbeat,
+    /// [`LaneDepartureWarning`].
+    LaneDepartureWarning,
+    /// [`WheelFeedback`].
+    WheelFeedback,
 }
 
 impl SampleKind {
@@ -48,6 +52,8 @@ impl SampleKind {
             Self::PlcStatus => "efds::PlcStatus.v4",
             Self::OperatorCommand => "efds::OperatorCommand.v2",
             Self::StageHeartbeat => "efds::StageHeartbeat.v2",
+            Self::LaneDepartureWarning => "efds::LaneDepartureWarning.v1",
+            Self::WheelFeedback => "efds::WheelFeedback.v1",
         }
     }
 
@@ -64,6 +70,8 @@ impl SampleKind {
             Self::PlcStatus => schema_of::<PlcStatus>(),
             Self::OperatorCommand => schema_of::<OperatorCommand>(),
             Self::StageHeartbeat => schema_of::<StageHeartbeat>(),
+            Self::LaneDepartureWarning => schema_of::<LaneDepartureWarning>(),
+            Self::WheelFeedback => schema_of::<WheelFeedback>(),
         }
     }
 }
@@ -163,6 +171,16 @@ pub const RECORDED: &[RecordedChannel] = &[
         kind: SampleKind::OperatorCommand,
         topic: "/operator_estop",
     },
+    RecordedChannel {
+        service: LANE_DEPARTURE_WARNING,
+        kind: SampleKind::LaneDepartureWarning,
+        topic: "/lane_departure_warning",
+    },
+    RecordedChannel {
+        service: WHEEL_FEEDBACK,
+        kind: SampleKind::WheelFeedback,
+        topic: "/wheel_feedback",
+    },
 ];
 
 /// The recorded channel of a topic, with or without its leading `/`.
@@ -219,6 +237,11 @@ mod tests {
                 type_name_of::<OperatorCommand>(),
             ),
             (SampleKind::StageHeartbeat, type_name_of::<StageHeartbeat>()),
+            (
+                SampleKind::LaneDepartureWarning,
+                type_name_of::<LaneDepartureWarning>(),
+            ),
+            (SampleKind::WheelFeedback, type_name_of::<WheelFeedback>()),
         ];
         for (kind, name) in pairs {
             assert_eq!(kind.schema_name(), name);

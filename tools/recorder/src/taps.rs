@@ -6,8 +6,9 @@ use std::time::Duration;
 use efds_runtime::ports::{Ipc, Node, PassiveSubscriber, PortError, SampleService};
 use serde::Serialize;
 use shared_types::{
-    ActuatorCommand, ApprovedSetpoint, Carried, DriverInput, OperatorCommand, PlatformPose,
-    PlcStatus, Sample, ServiceSpec, StageHeartbeat, VehicleMotion, WatchdogStatus,
+    ActuatorCommand, ApprovedSetpoint, Carried, DriverInput, LaneDepartureWarning, OperatorCommand,
+    PlatformPose, PlcStatus, Sample, ServiceSpec, StageHeartbeat, VehicleMotion, WatchdogStatus,
+    WheelFeedback,
 };
 
 use crate::channels::{SampleKind, RECORDED};
@@ -75,6 +76,10 @@ pub fn open_taps<K: SampleSink + 'static>(
                 SampleKind::PlcStatus => tap::<PlcStatus, K>(node, prefix, spec, wait),
                 SampleKind::OperatorCommand => tap::<OperatorCommand, K>(node, prefix, spec, wait),
                 SampleKind::StageHeartbeat => tap::<StageHeartbeat, K>(node, prefix, spec, wait),
+                SampleKind::LaneDepartureWarning => {
+                    tap::<LaneDepartureWarning, K>(node, prefix, spec, wait)
+                }
+                SampleKind::WheelFeedback => tap::<WheelFeedback, K>(node, prefix, spec, wait),
             }
         })
         .collect()
