@@ -258,3 +258,216 @@ fn a_disk_that_fills_up_stops_the_recording_and_never_the_pipeline() {
         "a run with a broken recording is not clean"
     );
 }
+
+/// Force feedback through the whole pipeline, checked from its recording: a supervisor run
+/// of the double lane change with `[input.haptics] enabled` and `output = "record"` (this
+/// machine has no wheel and no uinput; the recorded `wheel_feedback` samples are exactly
+/// what the haptics loop hands to its sink, the evdev wheel on a rig). Each step's torque
+/// must be the vehicle model's torque of the tick it names, through the first-order
+/// low-pass, the gain, the fade and the hard limit, recomputed here from the config; the
+/// loop must run at its configured 500 Hz; the force may rise only while the watchdog
+/// drives; each lane departure warning is an event of its own and vibrates the wheel for
+/// its duration at the configured amplitude.
+#[test]
+fn force_feedback_follows_the_model_torque_and_lane_departures_vibrate_the_wheel() {
+    use shared_types::{
+        LaneDepartureWarning, VehicleMotion, WatchdogState, WatchdogStatus, WheelFeedback,
+        WheelOutput,
+    };
+    // A shorter run-up than the default 150 m: the first lane change at about 12.6 s of
+    // vehicle time, the second about 3.2 s later (replay, same config).
+    let rig = TestRig::new(
+        "haptics",
+        "[input]\nrun_up_m = 105.0\n\n[input.haptics]\nenabled = true\noutput = \"record\"\nfade_s = 0.2\n",
+    );
+    let config = efds_config::Config::load(&rig.config).expect("the rig's config loads");
+    let haptics = &config.input.haptics;
+    let out = rig.path("haptics.mcap");
+    let report_path = rig.path("report.json");
+    let supervisor = rig.spawn_supervisor(&[
+        "--duration",
+        "21",
+        "--quiet",
+        "--record",
+        out.to_str().unwrap(),
+        "--report",
+        report_path.to_str().unwrap(),
+    ]);
+    // After both warnings of the first lane change (about 12.6 s and 15.8 s, 1 s each): an
+    // operator's emergency stop.
+    std::thread::sleep(std::time::Duration::from_secs(19));
+    let estop_output = rig.operator(&["estop"]);
+    let output = supervisor.wait_with_output().expect("the supervisor ends");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let report: Value = serde_json::from_str(
+        &std::fs::read_to_string(&report_path)
+            .unwrap_or_else(|err| panic!("no report ({err}): {stderr}")),
+    )
+    .expect("JSON");
+    assert_eq!(report["recording"]["outcome"], "ok", "{stderr}");
+    let file = efds_recording::read::RecordingFile::open(&out).expect("opens");
+    let (wheel, undecodable) = file
+        .samples::<WheelFeedback>("wheel_feedback")
+        .expect("wheel_feedback recorded");
+    assert_eq!(undecodable, 0);
+    let (motions, _) = file
+        .samples::<VehicleMotion>("vehicle_motion")
+        .expect("vehicle_motion recorded");
+    let (statuses, _) = file
+        .samples::<WatchdogStatus>("watchdog_status")
+        .expect("watchdog_status recorded");
+
+    // The loop's rate: the median wake-to-wake interval is the configured period.
+    let mut intervals_ns: Vec<u64> = wheel
+        .windows(2)
+        .map(|w| w[1].header.t_input_receive_ns - w[0].header.t_input_receive_ns)
+        .collect();
+    intervals_ns.sort_unstable();
+    let median_ns = intervals_ns[intervals_ns.len() / 2] as f64;
+    let period_ns = 1e9 / haptics.rate_hz;
+    assert!(
+        (median_ns - period_ns).abs() < 0.1 * period_ns,
+        "median period {median_ns} ns against {period_ns} ns"
+    );
+    assert!(wheel.len() > 5000, "{} steps recorded", wheel.len());
+    assert!(wheel
+        .iter()
+        .all(|w| w.output == WheelOutput::Record.code() && w.device_errors == 0));
+
+    // The model's torque is the vehicle's of the tick named, or 0 when that motion was
+    // stale (a machine stall).
+    let torque_of_tick: std::collections::HashMap<u64, f64> = motions
+        .iter()
+        .map(|m| (m.header.tick, m.steering_wheel_torque_nm))
+        .collect();
+    let mut matched = 0;
+    for w in wheel.iter().filter(|w| w.header.tick > 0) {
+        let model = torque_of_tick.get(&w.header.tick).copied();
+        if model == Some(w.model_torque_nm) {
+            matched += 1;
+        } else {
+            assert_eq!(
+                w.model_torque_nm, 0.0,
+                "tick {}: {w:?} against {model:?}",
+                w.header.tick
+            );
+        }
+    }
+    assert!(
+        matched * 10 > wheel.len() * 8,
+        "{matched} of {}",
+        wheel.len()
+    );
+
+    // Low-pass, gain, fade and limit, recomputed step by step from the config.
+    let dt_s = (1e9 / haptics.rate_hz).round() * 1e-9;
+    let alpha = 1.0 - (-std::f64::consts::TAU * haptics.torque_filter_hz * dt_s).exp();
+    let mut steps_checked = 0;
+    for pair in wheel.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        let expected = (haptics.gain * (b.filtered_torque_nm + b.vibration_nm) * b.fade)
+            .clamp(-haptics.max_torque_nm, haptics.max_torque_nm);
+        assert!((b.torque_nm - expected).abs() < 1e-12, "{b:?}");
+        let level = (b.torque_nm / haptics.device_max_torque_nm * 32767.0).round();
+        assert_eq!(f64::from(b.level), level, "{b:?}");
+        if b.header.sequence != a.header.sequence + 1 {
+            continue; // a sample the recorder did not get
+        }
+        steps_checked += 1;
+        let filtered = a.filtered_torque_nm + alpha * (b.model_torque_nm - a.filtered_torque_nm);
+        assert!(
+            (b.filtered_torque_nm - filtered).abs() < 1e-12,
+            "{a:?} -> {b:?}"
+        );
+        // The force rises only while the watchdog soft-starts or drives, by its fade rate.
+        if b.fade > a.fade {
+            assert!(
+                b.fade - a.fade <= dt_s / haptics.fade_s + 1e-12,
+                "{a:?} -> {b:?}"
+            );
+            assert!(
+                matches!(
+                    WatchdogState::from_code(b.watchdog_state),
+                    Some(WatchdogState::Active | WatchdogState::SoftStart)
+                ),
+                "the force rose without the watchdog driving: {b:?}"
+            );
+        }
+    }
+    assert!(steps_checked * 10 > wheel.len() * 9, "{steps_checked}");
+
+    // From the first step that saw the e-stop on, the force is 0 (the e-stop stays
+    // latched to the end of the run).
+    let estop = WatchdogState::EStop.code();
+    let first = wheel
+        .iter()
+        .position(|w| w.watchdog_state == estop)
+        .unwrap_or_else(|| {
+            panic!(
+                "no step saw the e-stop: efds-operator said {}{}",
+                String::from_utf8_lossy(&estop_output.stdout),
+                String::from_utf8_lossy(&estop_output.stderr)
+            )
+        });
+    assert!(
+        statuses.iter().any(|s| s.state == estop),
+        "the watchdog's e-stop is recorded too"
+    );
+    let after = &wheel[first..];
+    assert!(after.len() > 100, "{} steps after the e-stop", after.len());
+    for w in after {
+        assert_eq!((w.fade, w.torque_nm, w.level), (0.0, 0.0, 0), "{w:?}");
+    }
+    let peak_nm = wheel.iter().fold(0.0_f64, |m, w| m.max(w.torque_nm.abs()));
+    let stalled = efds_system_tests::report_shows_a_stall(&report);
+    if !stalled {
+        assert!(
+            wheel.iter().any(|w| w.fade == 1.0),
+            "never faded in: {}",
+            report["watchdog"]
+        );
+        assert!(
+            peak_nm > 0.3,
+            "the lane change's torque reached only {peak_nm} N·m"
+        );
+    }
+
+    // Lane departure warnings: one event each, the wheel vibrating for its duration.
+    let (warnings, _) = file
+        .samples::<LaneDepartureWarning>("lane_departure_warning")
+        .expect("the lane change leaves the lane: a warning recorded");
+    let speed_m_s = config.input.lane_change_speed_m_s();
+    for (k, warning) in warnings.iter().enumerate() {
+        assert_eq!(warning.count, k as u64 + 1, "{warning:?}");
+        assert!(warning.wheel <= 1 && warning.side.abs() == 1, "{warning:?}");
+        assert!(
+            (warning.speed_m_s - speed_m_s).abs() < 0.1 * speed_m_s,
+            "{warning:?}"
+        );
+        assert!(warning.t_vehicle_s > 10.0, "{warning:?}");
+        assert_eq!(
+            warning.duration_s,
+            config.input.lane_departure.vibration_duration_s
+        );
+    }
+    let vibrating: Vec<&WheelFeedback> = wheel.iter().filter(|w| w.warning_active == 1).collect();
+    assert!(wheel
+        .iter()
+        .filter(|w| w.warning_active == 0)
+        .all(|w| w.vibration_nm == 0.0));
+    let expected_steps = warnings.len() as f64 * haptics.rate_hz;
+    let got = vibrating.len() as f64;
+    assert!(
+        got > 0.6 * expected_steps && got < 1.2 * expected_steps,
+        "{got} vibrating steps for {} warnings",
+        warnings.len()
+    );
+    let vibration_peak = vibrating
+        .iter()
+        .fold(0.0_f64, |m, w| m.max(w.vibration_nm.abs()));
+    assert!(
+        (vibration_peak - haptics.vibration_amplitude_nm).abs()
+            < 0.03 * haptics.vibration_amplitude_nm,
+        "{vibration_peak}"
+    );
+}

@@ -190,13 +190,73 @@ pub struct InputParams in "input" |s| {
     wheel: WheelParams = WheelParams::default();
     /// `[input.lane_departure]`: the lane departure warning on the scenario's road.
     lane_departure: LaneDepartureParams = LaneDepartureParams::default();
+    /// `[input.haptics]`: force feedback to the driver's wheel.
+    haptics: HapticsParams = HapticsParams::default();
+}
+}
+
+/// Where the haptics loop's force goes (`[input.haptics] output`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum HapticsOutput {
+    /// The `[input.wheel]` device, through the kernel's force-feedback interface
+    /// (needs `input.source = "wheel"`).
+    Wheel,
+    /// Only the `wheel_feedback` samples (recordings, the live view, tests): with any
+    /// input source, and on a rig whose wheel has no force feedback.
+    Record,
+}
+
+impl HapticsOutput {
+    /// The config name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            HapticsOutput::Wheel => "wheel",
+            HapticsOutput::Record => "record",
+        }
+    }
+}
+
+config_section! {
+/// `[input.haptics]`: force feedback to the driver's wheel (docs/wheel.md): a loop of the
+/// input process at `rate_hz` that turns the vehicle model's steering-wheel torque and the
+/// lane departure warning's vibration into the level of one constant-force effect.
+pub struct HapticsParams in "input.haptics" |s| {
+    /// Whether the haptics loop runs (off by default: a wheel that suddenly pushes should
+    /// be asked for).
+    enabled: bool = false;
+    /// Where the force goes: "wheel" (the `[input.wheel]` device) or "record" (only the
+    /// `wheel_feedback` samples).
+    output: HapticsOutput = HapticsOutput::Wheel;
+    /// The loop's rate, Hz (steering feel needs at least 250).
+    rate_hz: f64 = 500.0, in_range(250.0, 2000.0);
+    /// The device's torque at full level (0x7FFF), N·m (a Logitech G29: about 2.2).
+    device_max_torque_nm: f64 = 2.2, above(0.0, 50.0);
+    /// Overall gain on the model's torque and the vibration.
+    gain: f64 = 1.0, in_range(0.0, 10.0);
+    /// Hard limit of the torque sent, N·m (at most the device's maximum).
+    max_torque_nm: f64 = 2.0, above(0.0, s.device_max_torque_nm);
+    /// The wheel turns clockwise for a positive level (the kernel's convention is
+    /// counter-clockwise, "left"; check a new wheel with docs/wheel.md).
+    invert: bool = false;
+    /// Fade-in and fade-out time, s (0: at once).
+    fade_s: f64 = 0.5, in_range(0.0, 10.0);
+    /// Motion older than this fades the force out, s.
+    motion_stale_s: f64 = 0.05, in_range(0.002, 1.0);
+    /// Corner frequency of the first-order low-pass on the model's torque, Hz (0: none):
+    /// it smooths the ripple of the driver's 20 ms steering steps.
+    torque_filter_hz: f64 = 15.0, in_range(0.0, 0.5 * s.rate_hz);
+    /// The lane departure warning's vibration frequency, Hz.
+    vibration_frequency_hz: f64 = 30.0, above(0.0, 0.25 * s.rate_hz);
+    /// The warning's vibration amplitude at the steering wheel (before the gain), N·m.
+    vibration_amplitude_nm: f64 = 0.8, in_range(0.0, s.device_max_torque_nm);
 }
 }
 
 config_section! {
 /// `[input.lane_departure]`: the lane departure warning (docs/wheel.md): when a front wheel
-/// leaves its lane on the scenario's road, a warning starts (the wheel's vibration comes
-/// with the force-feedback stage, not built yet). The dissertation's experiment (ch. 4)
+/// leaves its lane on the scenario's road, a warning starts (and vibrates the wheel with
+/// `[input.haptics]` enabled). The dissertation's experiment (ch. 4)
 /// vibrated the wheel on leaving the lane and prints no pattern or duration: the duration
 /// below is a documented choice.
 pub struct LaneDepartureParams in "input.lane_departure" |s| {
@@ -210,7 +270,7 @@ pub struct LaneDepartureParams in "input.lane_departure" |s| {
     /// Warn already when a front wheel's predicted time to the line falls below this, s
     /// (0: warn when it crosses the line).
     warning_time_to_line_crossing_s: f64 = 0.0, in_range(0.0, 5.0);
-    /// How long one warning lasts (vibrates the wheel, once force feedback is built), s.
+    /// How long one warning lasts (vibrates the wheel), s.
     vibration_duration_s: f64 = 1.0, above(0.0, 10.0);
 }
 }
@@ -280,7 +340,23 @@ impl InputParams {
             ));
         }
         self.wheel.validate()?;
-        self.lane_departure.check_keys()
+        self.lane_departure.check_keys()?;
+        self.haptics.check_keys()?;
+        if self.haptics.enabled
+            && self.haptics.output == HapticsOutput::Wheel
+            && self.source != InputSourceKind::Wheel
+        {
+            return Err(ConfigError::invalid(
+                "input.haptics.output",
+                "\"wheel\"",
+                format!(
+                    "\"record\" with input.source = \"{}\" (force feedback to a wheel needs \
+                     input.source = \"wheel\")",
+                    self.source.as_str()
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -507,6 +583,43 @@ mod tests {
     #[test]
     fn defaults_are_valid() {
         InputParams::default().validate().unwrap();
+    }
+
+    #[test]
+    fn force_feedback_to_a_wheel_needs_the_wheel_and_bad_haptics_keys_are_named() {
+        let mut params = InputParams::default();
+        params.haptics.enabled = true;
+        let err = params.validate().unwrap_err();
+        let text = err.to_string();
+        assert_eq!(key_of(err), "input.haptics.output", "{text}");
+        assert!(
+            text.contains("record") && text.contains("scripted"),
+            "{text}"
+        );
+        params.haptics.output = HapticsOutput::Record;
+        params.validate().unwrap();
+        params.source = InputSourceKind::Wheel;
+        params.haptics.output = HapticsOutput::Wheel;
+        params.validate().unwrap();
+        let mut params = InputParams::default();
+        params.haptics.rate_hz = 100.0;
+        assert_eq!(
+            key_of(params.validate().unwrap_err()),
+            "input.haptics.rate_hz"
+        );
+        let mut params = InputParams::default();
+        params.haptics.max_torque_nm = 3.0;
+        let err = params.validate().unwrap_err();
+        let text = err.to_string();
+        assert_eq!(key_of(err), "input.haptics.max_torque_nm", "{text}");
+        assert!(text.contains("2.2"), "names the device's maximum: {text}");
+        let parsed = crate::Config::from_toml_str(
+            "[input.haptics]\noutput = \"wheels\"\n",
+            std::path::Path::new("t.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(parsed.contains("wheels"), "{parsed}");
     }
 
     #[test]

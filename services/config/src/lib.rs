@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-pub use input::{InputParams, LaneDepartureParams};
+pub use input::{HapticsOutput, HapticsParams, InputParams, LaneDepartureParams};
 pub use mca::McaParams;
 pub use pipeline::{
     PipelineParams, PlacementParams, PlcFormat, PlcLinkParams, PolicyName, ProcessPlacement,

@@ -2,20 +2,25 @@
 //! vehicle model's steering-wheel torque plus the lane departure warning's vibration,
 //! scaled to the device, limited, and faded by the watchdog's state.
 //!
-//! - **Torque**: `gain · (T_steering + vibration)`, clamped to ±`max_torque_nm`, then
+//! - **Torque**: `gain · (lowpass(T_steering) + vibration)`, clamped to ±`max_torque_nm`, then
 //!   `level = torque / device_max_torque_nm · 0x7FFF` for the kernel's constant effect
 //!   (negated with `invert`, for a wheel whose driver turns a positive level clockwise).
+//! - **Low-pass**: a first-order filter with corner `torque_filter_hz` on the model's torque
+//!   (`y += (1 − e^(−2π f_c Δt))·(T − y)`), against the ripple of the driver's 20 ms
+//!   steering steps.
 //! - **Vibration**: while a warning is active, `A · sin(2π f t)` on top of the torque, its phase
 //!   running on the loop's own clock.
 //! - **Fade**: a factor 0…1 on everything. It rises to 1 over `fade_s` while the watchdog is
 //!   soft-starting or active and the vehicle's motion is fresh; it falls to 0 over `fade_s`
-//!   in every other state, with no watchdog status, or when the newest motion is older than
-//!   `motion_stale_s`; on an emergency stop it is 0 at once.
+//!   in every other state, with no watchdog status, or when the newest motion or watchdog
+//!   status is older than `motion_stale_s` (a watchdog that stopped publishing is not
+//!   active); on an emergency stop it is 0 at once.
 //!
 //! [`WheelForceSink`] is where the force goes: a real wheel through the kernel's
 //! force-feedback interface ([`crate::force_feedback`]) in the input process, a
 //! [`RecordingSink`] in tests.
 
+use efds_config::HapticsParams;
 use shared_types::WatchdogState;
 
 /// What the haptics loop needs to know of the wheel and the feel.
@@ -37,6 +42,25 @@ pub struct HapticsSettings {
     pub vibration_frequency_hz: f64,
     /// The warning's vibration amplitude at the steering wheel, N·m.
     pub vibration_amplitude_nm: f64,
+    /// Corner frequency of the low-pass on the model's torque, Hz (0: none).
+    pub torque_filter_hz: f64,
+}
+
+impl HapticsSettings {
+    /// The settings of `[input.haptics]`.
+    pub fn from_params(params: &HapticsParams) -> Self {
+        Self {
+            device_max_torque_nm: params.device_max_torque_nm,
+            gain: params.gain,
+            max_torque_nm: params.max_torque_nm,
+            invert: params.invert,
+            fade_s: params.fade_s,
+            motion_stale_s: params.motion_stale_s,
+            vibration_frequency_hz: params.vibration_frequency_hz,
+            vibration_amplitude_nm: params.vibration_amplitude_nm,
+            torque_filter_hz: params.torque_filter_hz,
+        }
+    }
 }
 
 /// One step's inputs.
@@ -47,13 +71,19 @@ pub struct HapticsInput {
     pub torque: Option<(f64, f64)>,
     /// A lane departure warning vibrates the wheel now.
     pub warning_active: bool,
-    /// The watchdog's state, `None` before its first status.
-    pub watchdog: Option<WatchdogState>,
+    /// The watchdog's newest state and its age, (state, s); `None` before its first status.
+    pub watchdog: Option<(WatchdogState, f64)>,
 }
 
 /// One step's output.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WheelForce {
+    /// The model's torque taken this step, N·m (0 without fresh motion).
+    pub model_torque_nm: f64,
+    /// That torque after the low-pass, N·m.
+    pub filtered_torque_nm: f64,
+    /// The warning's vibration, before gain and fade, N·m.
+    pub vibration_nm: f64,
     /// The torque the wheel should exert on the hands, N·m, positive counter-clockwise,
     /// after gain, vibration, fade and limit.
     pub torque_nm: f64,
@@ -99,6 +129,7 @@ pub struct Haptics {
     settings: HapticsSettings,
     fade: f64,
     vibration_phase: f64,
+    filtered_torque_nm: f64,
 }
 
 impl Haptics {
@@ -108,6 +139,7 @@ impl Haptics {
             settings,
             fade: 0.0,
             vibration_phase: 0.0,
+            filtered_torque_nm: 0.0,
         }
     }
 
@@ -117,11 +149,15 @@ impl Haptics {
         let torque = input
             .torque
             .filter(|(value, age_s)| value.is_finite() && *age_s <= s.motion_stale_s);
+        let watchdog = input
+            .watchdog
+            .filter(|(_, age_s)| *age_s <= s.motion_stale_s)
+            .map(|(state, _)| state);
         let driving = matches!(
-            input.watchdog,
+            watchdog,
             Some(WatchdogState::Active | WatchdogState::SoftStart)
         );
-        if input.watchdog == Some(WatchdogState::EStop) {
+        if matches!(input.watchdog, Some((WatchdogState::EStop, _))) {
             self.fade = 0.0;
         } else {
             let rate = if s.fade_s > 0.0 { dt_s / s.fade_s } else { 1.0 };
@@ -146,13 +182,22 @@ impl Haptics {
             0.0
         };
         let model_nm = torque.map_or(0.0, |(value, _)| value);
-        let torque_nm = (s.gain * (model_nm + vibration_nm) * self.fade)
+        let alpha = if s.torque_filter_hz > 0.0 {
+            1.0 - (-std::f64::consts::TAU * s.torque_filter_hz * dt_s).exp()
+        } else {
+            1.0
+        };
+        self.filtered_torque_nm += alpha * (model_nm - self.filtered_torque_nm);
+        let torque_nm = (s.gain * (self.filtered_torque_nm + vibration_nm) * self.fade)
             .clamp(-s.max_torque_nm, s.max_torque_nm);
         let sign = if s.invert { -1.0 } else { 1.0 };
         let level = (sign * torque_nm / s.device_max_torque_nm * 32767.0)
             .round()
             .clamp(-32767.0, 32767.0) as i16;
         WheelForce {
+            model_torque_nm: model_nm,
+            filtered_torque_nm: self.filtered_torque_nm,
+            vibration_nm,
             torque_nm,
             level,
             fade: self.fade,
@@ -175,6 +220,7 @@ mod tests {
             motion_stale_s: 0.05,
             vibration_frequency_hz: 30.0,
             vibration_amplitude_nm: 1.0,
+            torque_filter_hz: 0.0,
         }
     }
 
@@ -182,7 +228,7 @@ mod tests {
         HapticsInput {
             torque: Some((torque_nm, 0.001)),
             warning_active: false,
-            watchdog: Some(watchdog),
+            watchdog: Some((watchdog, 0.001)),
         }
     }
 
@@ -293,6 +339,86 @@ mod tests {
             ..input(1.0, WatchdogState::Active)
         };
         assert_eq!(haptics.step(DT, &no_watchdog).torque_nm, 0.0);
+        let silent_watchdog = HapticsInput {
+            watchdog: Some((WatchdogState::Active, 0.2)),
+            ..input(1.0, WatchdogState::Active)
+        };
+        assert_eq!(haptics.step(DT, &silent_watchdog).torque_nm, 0.0);
+        assert_eq!(
+            haptics
+                .step(DT, &input(1.0, WatchdogState::Active))
+                .torque_nm,
+            1.0,
+            "back with fresh status and motion"
+        );
+    }
+
+    /// The low-pass against the closed form of a first-order lag: a step reaches
+    /// `1 − e^(−2π f_c t)`, and a 25 Hz square ripple (the 20 ms steering steps) comes out
+    /// with the first-order gain `1/√(1 + (f/f_c)²)` on its fundamental.
+    #[test]
+    fn the_low_pass_follows_a_first_order_lag() {
+        let corner_hz = 15.0;
+        let mut haptics = Haptics::new(HapticsSettings {
+            fade_s: 0.0,
+            torque_filter_hz: corner_hz,
+            ..settings()
+        });
+        for step in 1..=50 {
+            let force = haptics.step(DT, &input(1.0, WatchdogState::Active));
+            let t = f64::from(step) * DT;
+            let expected = 1.0 - (-std::f64::consts::TAU * corner_hz * t).exp();
+            assert!(
+                (force.filtered_torque_nm - expected).abs() < 1e-12,
+                "step {step}: {force:?} against {expected}"
+            );
+            assert_eq!(force.model_torque_nm, 1.0);
+        }
+        // A ±0.3 N·m square wave of 40 ms period around 1 N·m, for 2 s; then the
+        // fundamental's amplitude over the last second by correlation.
+        let period_steps = 20; // 40 ms at 2 ms
+        let mut out = Vec::new();
+        for step in 0..1000 {
+            let ripple = if (step / (period_steps / 2)) % 2 == 0 {
+                0.3
+            } else {
+                -0.3
+            };
+            let force = haptics.step(DT, &input(1.0 + ripple, WatchdogState::Active));
+            if step >= 500 {
+                out.push(force.filtered_torque_nm - 1.0);
+            }
+        }
+        let f = 1.0 / (period_steps as f64 * DT);
+        let (mut c, mut q) = (0.0, 0.0);
+        for (i, y) in out.iter().enumerate() {
+            let phase = std::f64::consts::TAU * f * (i as f64 * DT);
+            c += y * phase.cos();
+            q += y * phase.sin();
+        }
+        let amplitude = 2.0 * (c * c + q * q).sqrt() / out.len() as f64;
+        let fundamental_in = 4.0 * 0.3 / std::f64::consts::PI;
+        // The discrete filter's exact gain at f (the continuous one is within 2 % here).
+        let alpha = 1.0 - (-std::f64::consts::TAU * corner_hz * DT).exp();
+        let w = std::f64::consts::TAU * f * DT;
+        let z = num_complex_abs(alpha, 1.0 - alpha, w);
+        let continuous = 1.0 / (1.0 + (f / corner_hz).powi(2)).sqrt();
+        assert!(
+            (z - continuous).abs() < 0.02 * continuous,
+            "{z} {continuous}"
+        );
+        assert!(
+            (amplitude / fundamental_in - z).abs() < 0.03 * z,
+            "ripple fundamental {amplitude} of {fundamental_in}: gain {} against {z}",
+            amplitude / fundamental_in
+        );
+    }
+
+    /// |α / (1 − (1 − α)·e^(−iω))|, the gain of `y += α (x − y)` at ω rad per step.
+    fn num_complex_abs(alpha: f64, pole: f64, w: f64) -> f64 {
+        let re = 1.0 - pole * w.cos();
+        let im = pole * w.sin();
+        alpha / (re * re + im * im).sqrt()
     }
 
     #[test]

@@ -75,6 +75,15 @@ impl LaneRoad {
         }
     }
 
+    /// One straight lane of `lane_width_m` centred on the start line (playback, a real
+    /// wheel, recorded motion: no path is known).
+    pub fn start_line(lane_width_m: f64) -> Self {
+        Self::Straight {
+            first_centre_m: 0.0,
+            width_m: lane_width_m,
+        }
+    }
+
     /// Lateral coordinate of world point `p`, m, and the lane width.
     fn lateral_and_width_m(&self, p: [f64; 2]) -> (f64, f64) {
         match self {

@@ -19,6 +19,7 @@
 pub mod course;
 pub mod device;
 mod error;
+pub mod ff_device;
 pub mod force_feedback;
 pub mod haptics;
 pub mod lane_departure;
@@ -103,6 +104,15 @@ impl InputCore {
     /// The driver source.
     pub fn source(&self) -> &DriverSource {
         &self.source
+    }
+
+    /// The lane departure warning's road for this source: the scripted driver's path, a
+    /// straight lane of `lane_width_m` along the start line for playback and a real wheel.
+    pub fn lane_road(&self, lane_width_m: f64) -> LaneRoad {
+        match &self.source {
+            DriverSource::Scripted(scripted) => LaneRoad::for_path(scripted.path(), lane_width_m),
+            DriverSource::Csv(_) | DriverSource::Wheel(_) => LaneRoad::start_line(lane_width_m),
+        }
     }
 
     /// The wheel mapping, to feed device events into (`None` unless the source is a wheel).

@@ -18,8 +18,7 @@ use std::io::Write;
 use efds_config::mca::McaAlgorithm;
 use efds_config::Config;
 use efds_ik::Ik;
-use efds_input::course::ReferencePath;
-use efds_input::{DriverSource, InputCore, LaneDeparture, LaneRoad};
+use efds_input::{InputCore, LaneDeparture, LaneRoad};
 use efds_mca::vestibular::{
     platform_angular_velocity, platform_specific_force, Perceived, Vestibular, VestibularModel,
 };
@@ -176,6 +175,10 @@ pub struct Recording {
     pub at_limit: Vec<[bool; 3]>,
     /// The MCA's limit flags.
     pub mca_flags: Vec<u32>,
+    /// The steering feel: lateral specific force at the head, m/s², the driver's
+    /// steering-wheel angle, rad, and the steering-wheel torque, N·m (empty for recorded
+    /// motion, which has no driver).
+    pub steering: Vec<[f64; 3]>,
 }
 
 impl Recording {
@@ -189,6 +192,7 @@ impl Recording {
         self.platform.reserve_exact(samples);
         self.at_limit.reserve_exact(samples);
         self.mca_flags.reserve_exact(samples);
+        self.steering.reserve_exact(samples);
     }
 }
 
@@ -329,8 +333,9 @@ impl Recorder {
         })
     }
 
-    /// One tick: the vehicle's motion and angles, the platform's pose (the MCA's output)
-    /// and the strokes; recorded at `t_s` every `every`-th call.
+    /// One tick: the vehicle's motion and angles, the platform's pose (the MCA's output),
+    /// the strokes and the driver's steering-wheel angle (`None` for recorded motion);
+    /// recorded at `t_s` every `every`-th call.
     fn step(
         &mut self,
         t_s: f64,
@@ -338,6 +343,7 @@ impl Recorder {
         vehicle_angles: [f64; 2],
         pose: &PlatformPose,
         strokes_m: [f64; 3],
+        steering_wheel_angle_rad: Option<f64>,
     ) {
         let dt = self.tick_period_s;
         let p = &pose.pose;
@@ -379,6 +385,13 @@ impl Recorder {
             p.heave_m.abs() >= self.heave_limit_m * (1.0 - 1e-9),
         ]);
         r.mca_flags.push(pose.limit_flags);
+        if let Some(angle_rad) = steering_wheel_angle_rad {
+            r.steering.push([
+                motion.specific_force_head_m_s2[1],
+                angle_rad,
+                motion.steering_wheel_torque_nm,
+            ]);
+        }
     }
 }
 
@@ -462,6 +475,7 @@ pub fn recording_from_samples(
             [motion.roll_rad, motion.pitch_rad],
             pose,
             s,
+            None,
         );
     }
     aligned.recording = recorder.recording;
@@ -509,17 +523,14 @@ pub fn run(
     };
     // The lane departure warning on the scripted driver's road (a straight road along the
     // start line for playback and recorded motion).
-    let start_line = ReferencePath::Straight { lateral_m: 0.0 };
-    let path = match &driver {
-        Driver::Pipeline { input, .. } => match input.source() {
-            DriverSource::Scripted(scripted) => scripted.path(),
-            _ => &start_line,
-        },
-        Driver::Recorded { .. } => &start_line,
+    let lane_width_m = config.input.lane_departure.lane_width_m;
+    let road = match &driver {
+        Driver::Pipeline { input, .. } => input.lane_road(lane_width_m),
+        Driver::Recorded { .. } => LaneRoad::start_line(lane_width_m),
     };
     let mut lane_departure = LaneDeparture::new(
         &config.input.lane_departure,
-        LaneRoad::for_path(path, config.input.lane_departure.lane_width_m),
+        road,
         config.vehicle.cg_to_front_axle_m,
         config.vehicle.two_track.front_track_m,
     );
@@ -607,6 +618,10 @@ pub fn run(
                     command.stroke_m[1],
                     command.stroke_m[2],
                 ],
+                match &driver {
+                    Driver::Pipeline { .. } => Some(driver_input.steering_wheel_angle_rad),
+                    Driver::Recorded { .. } => None,
+                },
             );
         }
 

@@ -205,13 +205,25 @@ fn run() -> anyhow::Result<()> {
             metrics_path.display()
         ));
         if args.no_plots {
-            for png in efds_replay::plots::PLOT_FILES {
+            for png in efds_replay::plots::PLOT_FILES
+                .into_iter()
+                .chain([efds_replay::plots::STEERING_PLOT_FILE])
+            {
                 note_stale(&args.out.join(png), "--no-plots");
             }
             lines.push("replay: no plots (--no-plots)".to_string());
         } else {
             let plots_started = std::time::Instant::now();
-            match efds_replay::plots::write_plots(recording, &args.out) {
+            let plotted =
+                efds_replay::plots::write_plots(recording, &args.out).and_then(|mut paths| {
+                    if !recording.steering.is_empty() {
+                        paths.push(efds_replay::plots::write_steering_plot(
+                            recording, &args.out,
+                        )?);
+                    }
+                    Ok(paths)
+                });
+            match plotted {
                 Ok(paths) => {
                     let names: Vec<String> =
                         paths.iter().map(|p| p.display().to_string()).collect();

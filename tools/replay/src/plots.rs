@@ -332,3 +332,78 @@ pub fn write_rig_plot(series: &crate::rig::RigSeries, dir: &Path) -> Result<Path
     )?;
     Ok(path)
 }
+
+/// The file [`write_steering_plot`] writes.
+pub const STEERING_PLOT_FILE: &str = "steering.png";
+
+/// Write `steering.png` into `dir`: the steering-wheel torque against the lateral specific
+/// force (the on-centre gradient a driver feels, e.g. in the steady-state circle) and
+/// against the steering-wheel angle (e.g. in the step steer), one point per recorded
+/// sample; returns its path.
+pub fn write_steering_plot(recording: &Recording, dir: &Path) -> Result<PathBuf, PlotError> {
+    if recording.steering.is_empty() {
+        return Err(PlotError::Empty);
+    }
+    if !register_font() {
+        return Err(PlotError::NoFont);
+    }
+    let points = thin(&recording.steering);
+    let path = dir.join(STEERING_PLOT_FILE);
+    let fail = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: path.clone(),
+        message: e.to_string(),
+    };
+    let root = BitMapBackend::new(&path, (1100, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(&e))?;
+    let areas = root.split_evenly((1, 2));
+    /// A panel's title, x label and x value of a point.
+    type XyPanel = (&'static str, &'static str, fn(&[f64; 3]) -> f64);
+    let panels: [XyPanel; 2] = [
+        (
+            "Steering-wheel torque vs lateral specific force",
+            "f_y at the head [m/s2]",
+            |p| p[0],
+        ),
+        (
+            "Steering-wheel torque vs steering-wheel angle",
+            "steering-wheel angle [deg]",
+            |p| p[1].to_degrees(),
+        ),
+    ];
+    let range = |values: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+        if lo.is_finite() && hi.is_finite() {
+            let margin = ((hi - lo) * 0.05).max(1e-3);
+            (lo - margin)..(hi + margin)
+        } else {
+            -1.0..1.0
+        }
+    };
+    let torque_range = range(&mut points.iter().map(|p| p[2]));
+    for (area, (title, x_label, x_of)) in areas.iter().zip(panels) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(range(&mut points.iter().map(x_of)), torque_range.clone())
+            .map_err(|e| fail(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc("torque on the hands [N m], + counter-clockwise")
+            .draw()
+            .map_err(|e| fail(&e))?;
+        chart
+            .draw_series(
+                points
+                    .iter()
+                    .map(|p| Circle::new((x_of(p), p[2]), 1, COLOURS[0].filled())),
+            )
+            .map_err(|e| fail(&e))?;
+    }
+    root.present().map_err(|e| fail(&e))?;
+    Ok(dir.join(STEERING_PLOT_FILE))
+}
