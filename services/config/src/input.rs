@@ -186,6 +186,13 @@ pub struct InputParams in "input" |s| {
     city_deceleration_m_s2: f64 = 1.5, in_range(0.3, 8.0);
     /// `city`: time standing at each stop line (middle of straights 2 and 4), s.
     city_stop_s: f64 = 3.0, in_range(0.0, 600.0);
+    /// `city`: how long the driver looks away on each straight without a stop line, s (0:
+    /// never). Looking away, the driver holds the wheel off by `city_distraction_steering_deg`
+    /// (left on the first straight, right on the third) and the car drifts towards a lane
+    /// line: the lane departure warning's experiment.
+    city_distraction_s: f64 = 0.0, in_range(0.0, 20.0);
+    /// `city`: the steering-wheel angle the looking-away driver's hands are off by, °.
+    city_distraction_steering_deg: f64 = 2.0, in_range(0.0, 45.0);
     /// `[input.wheel]`: the real steering wheel and pedals (`source = "wheel"`).
     wheel: WheelParams = WheelParams::default();
     /// `[input.lane_departure]`: the lane departure warning on the scenario's road.

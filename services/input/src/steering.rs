@@ -145,8 +145,13 @@ impl SteeringWheel {
     /// Turn towards the wheel angle for `road_wheel_angle_rad`, as far as the rate limit
     /// allows in `dt_s`; returns the new steering-wheel angle, rad.
     pub fn turn_towards(&mut self, road_wheel_angle_rad: f64, dt_s: f64) -> f64 {
-        let wanted_rad = (road_wheel_angle_rad * self.steering_ratio)
-            .clamp(-self.max_angle_rad, self.max_angle_rad);
+        self.turn_to_wheel_angle(road_wheel_angle_rad * self.steering_ratio, dt_s)
+    }
+
+    /// Turn towards the steering-wheel angle `wanted_rad`, as far as the rate limit allows in
+    /// `dt_s`; returns the new steering-wheel angle, rad.
+    pub fn turn_to_wheel_angle(&mut self, wanted_rad: f64, dt_s: f64) -> f64 {
+        let wanted_rad = wanted_rad.clamp(-self.max_angle_rad, self.max_angle_rad);
         if !wanted_rad.is_finite() {
             return self.angle_rad;
         }

@@ -35,6 +35,26 @@ struct CityPlan {
     stop_s: f64,
     /// Track distances of the stop lines, m.
     stop_lines_m: [f64; 2],
+    /// How long the driver looks away on the straights without a stop line, s (0: never).
+    distraction_s: f64,
+    /// The steering-wheel angle the hands are off by meanwhile, rad.
+    distraction_offset_rad: f64,
+}
+
+/// The straights (segment indices) without a stop line, where the driver looks away, and
+/// which way the hands drift on each (+1 left).
+const DISTRACTION_SEGMENTS: [(usize, f64); 2] = [(0, 1.0), (4, -1.0)];
+
+/// The driver looks away once the speed is this share of the cruising speed.
+const DISTRACTION_SPEED_RATIO: f64 = 0.9;
+
+/// A driver looking away.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Distraction {
+    /// Until this scenario time, s.
+    until_s: f64,
+    /// The steering-wheel angle held meanwhile, rad.
+    held_rad: f64,
 }
 
 /// The city loop's plan and where it is.
@@ -47,6 +67,9 @@ pub(super) struct City {
     last_s_m: Option<f64>,
     pub(super) laps: u64,
     pub(super) stops_done: u64,
+    distraction: Option<Distraction>,
+    /// The segment the driver last looked away on (once per pass).
+    distracted_on: Option<usize>,
 }
 
 impl City {
@@ -67,15 +90,61 @@ impl City {
                     deceleration_m_s2: params.city_deceleration_m_s2,
                     stop_s: params.city_stop_s,
                     stop_lines_m,
+                    distraction_s: params.city_distraction_s,
+                    distraction_offset_rad: params.city_distraction_steering_deg.to_radians(),
                 },
                 phase: CityPhase::Drive,
                 next_stop: 0,
                 last_s_m: None,
                 laps: 0,
                 stops_done: 0,
+                distraction: None,
+                distracted_on: None,
             }),
             ReferencePath::Track(track),
         )
+    }
+
+    /// The driver's steering this period: the path follower's, or while looking away the
+    /// angle held since (the rate limit applies to both).
+    fn steer(
+        &mut self,
+        track: &Track,
+        s_m: f64,
+        period: &Period,
+        wheel: &mut SteeringWheel,
+    ) -> f64 {
+        let plan = self.plan;
+        let segment = (0..track.segments().len())
+            .rev()
+            .find(|&index| track.segment_start_m(index) <= s_m);
+        if self.distracted_on.is_some() && self.distracted_on != segment {
+            self.distracted_on = None;
+        }
+        if let Some(distraction) = self.distraction {
+            if period.t_s < distraction.until_s {
+                return wheel.turn_to_wheel_angle(distraction.held_rad, period.dt_s);
+            }
+            self.distraction = None;
+        }
+        let drift = DISTRACTION_SEGMENTS
+            .iter()
+            .find(|(index, _)| Some(*index) == segment)
+            .map(|(_, side)| *side);
+        if let Some(side) = drift {
+            if plan.distraction_s > 0.0
+                && self.phase == CityPhase::Drive
+                && self.distracted_on.is_none()
+                && period.speed_m_s >= DISTRACTION_SPEED_RATIO * plan.cruise_m_s
+            {
+                self.distracted_on = segment;
+                self.distraction = Some(Distraction {
+                    until_s: period.t_s + plan.distraction_s,
+                    held_rad: wheel.angle_rad() + side * plan.distraction_offset_rad,
+                });
+            }
+        }
+        wheel.turn_towards(period.road_wheel_rad, period.dt_s)
     }
 
     /// The stop lines as track distances, m.
@@ -92,14 +161,14 @@ impl City {
         wheel: &mut SteeringWheel,
     ) -> DriverControls {
         let (t_s, dt_s, speed_m_s) = (period.t_s, period.dt_s, period.speed_m_s);
-        let steering_wheel_angle_rad = wheel.turn_towards(period.road_wheel_rad, dt_s);
         let ReferencePath::Track(track) = path else {
             return DriverControls {
-                steering_wheel_angle_rad,
+                steering_wheel_angle_rad: wheel.turn_towards(period.road_wheel_rad, dt_s),
                 pedals: Pedals::brake(STOP_BRAKE_RATIO),
             };
         };
         let s_m = track.position_of(period.position_m).s_m;
+        let steering_wheel_angle_rad = self.steer(track, s_m, period, wheel);
         let length_m = track.length_m();
         if let Some(previous_m) = self.last_s_m {
             // Crossing the start line forwards: from the last quarter to the first.
