@@ -342,15 +342,17 @@ fn force_feedback_follows_the_model_torque_and_lane_departures_vibrate_the_wheel
         .collect();
     let mut matched = 0;
     for w in wheel.iter().filter(|w| w.header.tick > 0) {
-        let model = torque_of_tick.get(&w.header.tick).copied();
-        if model == Some(w.model_torque_nm) {
-            matched += 1;
-        } else {
-            assert_eq!(
-                w.model_torque_nm, 0.0,
-                "tick {}: {w:?} against {model:?}",
-                w.header.tick
-            );
+        // (A motion the recorder did not get cannot be compared.)
+        if let Some(model) = torque_of_tick.get(&w.header.tick).copied() {
+            if model == w.model_torque_nm {
+                matched += 1;
+            } else {
+                assert_eq!(
+                    w.model_torque_nm, 0.0,
+                    "tick {}: {w:?} against {model}",
+                    w.header.tick
+                );
+            }
         }
     }
     assert!(

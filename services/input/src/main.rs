@@ -231,7 +231,7 @@ fn run() -> anyhow::Result<()> {
     let mut stale_periods: u64 = 0;
     let prefix = context.prefix();
     let warning_active = Arc::new(AtomicBool::new(false));
-    let haptics = if config.input.haptics.enabled {
+    let mut haptics = if config.input.haptics.enabled {
         // Opened here, before the loops, so that a wheel without force feedback is an error
         // at start, never half-way.
         let wheel_path = wheel_device.as_ref().map(|d| d.path().to_path_buf());
@@ -334,6 +334,13 @@ fn run() -> anyhow::Result<()> {
             }
         }
         warning_active.store(active, Ordering::Relaxed);
+        if haptics.as_ref().is_some_and(|thread| thread.is_finished()) {
+            // The haptics loop ended before the run (its sink, dropped, released the wheel):
+            // said once; the driver input goes on.
+            if let Some(Err(err)) = haptics.take().map(join_haptics) {
+                eprintln!("input: force feedback stopped: {err:#}; the driver input goes on");
+            }
+        }
         if wheel_lost {
             // No fresh sample: the input goes stale downstream, which is the point.
             stale_periods += 1;
@@ -347,12 +354,17 @@ fn run() -> anyhow::Result<()> {
         heartbeat.maybe_send(published_ns, sample.header.tick, &stats, false)?;
     }
     if let Some(thread) = haptics {
-        match thread.join() {
-            Ok(result) => result.context("the haptics loop failed")?,
-            Err(_) => anyhow::bail!("the haptics thread panicked"),
-        }
+        join_haptics(thread)?;
     }
     Ok(())
+}
+
+/// The haptics loop's end: its own error, or that it panicked.
+fn join_haptics(thread: std::thread::JoinHandle<anyhow::Result<()>>) -> anyhow::Result<()> {
+    match thread.join() {
+        Ok(result) => result.context("the haptics loop failed"),
+        Err(_) => anyhow::bail!("the haptics thread panicked"),
+    }
 }
 
 /// The recording's event of one lane departure warning.
