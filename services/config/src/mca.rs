@@ -46,6 +46,9 @@ pub enum McaAlgorithm {
     /// MCA 2 (Fig. 3.59): MCA 1 plus the high-frequency longitudinal and lateral specific
     /// force coupled into pitch and roll.
     Mca2,
+    /// Model-predictive tilt (`[mca.mpc]`) with MCA 1's heave: offline only (replay) until
+    /// the solver has a thread of its own; the live stage refuses it.
+    Mpc,
 }
 
 impl McaAlgorithm {
@@ -54,6 +57,7 @@ impl McaAlgorithm {
         match self {
             McaAlgorithm::Mca1 => "mca1",
             McaAlgorithm::Mca2 => "mca2",
+            McaAlgorithm::Mpc => "mpc",
         }
     }
 }
@@ -69,7 +73,7 @@ config_section! {
 /// `[mca]`. Filter orders are 1 or 2; a first-order section ignores its `_damping`.
 /// Scales are dimensionless gains applied before the filter of their channel.
 pub struct McaParams in "mca" |s| {
-    /// `"mca1"` or `"mca2"`.
+    /// `"mca1"`, `"mca2"` or `"mpc"` (replay only, for now).
     algorithm: McaAlgorithm = McaAlgorithm::Mca1;
     // Table 3.18, longitudinal acceleration: k_f 0.2, ω_n 0.54, ζ 1.
     /// Gain on the longitudinal specific force f_x before its tilt low-pass.
@@ -156,6 +160,38 @@ pub struct McaParams in "mca" |s| {
     /// (unbounded stroke acceleration, refused by the watchdog); this low-pass bounds the
     /// angular acceleration by ω_s·2·`hf_rate_limit_deg_s`.
     hf_smoothing_omega_rad_s: f64 = 10.0, above(0.0, MAX_OMEGA_RAD_S);
+    /// `[mca.mpc]`: the model-predictive tilt (`algorithm = "mpc"`).
+    mpc: MpcParams = MpcParams::default();
+}
+}
+
+config_section! {
+/// `[mca.mpc]`: the model-predictive tilt (services/mca/src/mpc.rs, docs/motion-cueing.md).
+/// The tilt and tilt-rate limits are `[mca]`'s `max_tilt_deg` and
+/// `tilt_roll_rate_limit_deg_s` / `tilt_pitch_rate_limit_deg_s`.
+pub struct MpcParams in "mca.mpc" |s| {
+    /// Step of the plan, ms (a whole number of ticks).
+    step_ms: u32 = 20, int(1, 100);
+    /// Steps in the horizon.
+    horizon_steps: u32 = 50, int(2, 200);
+    /// Weight on the perceived longitudinal specific-force difference, 1/(m/s²)².
+    weight_longitudinal_specific_force: f64 = 1.0, in_range(0.0, 1e6);
+    /// Weight on the perceived lateral specific-force difference, 1/(m/s²)² (drivers notice
+    /// it most).
+    weight_lateral_specific_force: f64 = 2.0, in_range(0.0, 1e6);
+    /// Weight on the perceived roll- and pitch-rate differences, 1/(rad/s)².
+    weight_angular_velocity: f64 = 10.0, in_range(0.0, 1e6);
+    /// Pull of the tilt back to neutral, 1/rad².
+    weight_tilt: f64 = 0.5, in_range(0.0, 1e6);
+    /// Weight on the tilt rate, 1/(rad/s)².
+    weight_tilt_rate: f64 = 0.0, in_range(0.0, 1e6);
+    /// Effort: weight on the tilt acceleration, 1/(rad/s²)².
+    weight_tilt_acceleration: f64 = 0.01, above(0.0, 1e6);
+    /// Largest tilt acceleration, °/s².
+    max_tilt_acceleration_deg_s2: f64 = 30.0, above(0.0, 1000.0);
+    /// The plan keeps this far inside `max_tilt_deg`, °: it holds a sustained tilt at its
+    /// limit, where the watchdog's own tilt limit (usually the same) must never clip it.
+    tilt_margin_deg: f64 = 0.2, in_range(0.0, 5.0);
 }
 }
 
@@ -203,6 +239,22 @@ impl McaParams {
     /// Check every value.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.check_keys()?;
+        self.mpc.check_keys()?;
+        Ok(())
+    }
+
+    /// What a live run (the supervisor, the mca stage) takes beyond [`Self::validate`]: not
+    /// `"mpc"`, whose solver has no thread of its own yet (the 1 ms stage must never wait
+    /// for it).
+    pub fn check_live(&self) -> Result<(), ConfigError> {
+        if self.algorithm == McaAlgorithm::Mpc {
+            return Err(ConfigError::invalid(
+                "mca.algorithm",
+                "\"mpc\"",
+                "\"mca1\" or \"mca2\" in a live run (\"mpc\" runs in replay only, for now: \
+                 replay --mca mpc)",
+            ));
+        }
         Ok(())
     }
 }
@@ -215,6 +267,27 @@ mod tests {
     #[derive(Debug, Deserialize)]
     struct SectionFile {
         mca: McaParams,
+    }
+
+    #[test]
+    fn the_predictive_tilt_is_refused_for_a_live_run_by_name() {
+        let params = McaParams {
+            algorithm: McaAlgorithm::Mpc,
+            ..McaParams::default()
+        };
+        params.validate().unwrap();
+        let err = params.check_live().unwrap_err();
+        assert_eq!(err.key(), Some("mca.algorithm"), "{err}");
+        assert!(err.to_string().contains("replay --mca mpc"), "{err}");
+        McaParams::default().check_live().unwrap();
+        let bad = McaParams {
+            mpc: MpcParams {
+                step_ms: 0,
+                ..MpcParams::default()
+            },
+            ..McaParams::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().key(), Some("mca.mpc.step_ms"));
     }
 
     #[test]

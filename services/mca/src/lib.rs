@@ -28,6 +28,7 @@
 //! trapezoidal integrals at the sample). An axis held at its cap reports rate 0.
 
 pub mod filters;
+pub mod mpc;
 pub mod vestibular;
 
 use efds_config::mca::McaAlgorithm;
@@ -51,6 +52,9 @@ pub enum McaError {
         /// The period given, s.
         tick_period_s: f64,
     },
+    /// The model-predictive tilt could not be set up (`[mca.mpc]`).
+    #[error("cannot set up the model-predictive tilt ([mca.mpc]): {0}")]
+    Predictive(#[from] mpc::MpcError),
     /// A filter could not be built from its parameters.
     #[error("cannot build the {channel} filter: {source}")]
     Filter {
@@ -212,6 +216,8 @@ pub struct Mca {
     roll: AngleAxis,
     pitch: AngleAxis,
     heave: HeaveAxis,
+    /// `algorithm = "mpc"`: the predictive tilt in place of roll's and pitch's washout.
+    predictive: Option<mpc::PredictiveTilt>,
     last_pose: PlatformPose,
     non_finite_inputs: u64,
 }
@@ -343,12 +349,41 @@ impl Mca {
                 .map_err(filter_error("heave integrator"))?,
             limit_m: params.heave_limit_m,
         };
+        let predictive = if params.algorithm == McaAlgorithm::Mpc {
+            let m = &params.mpc;
+            let roll_settings = mpc::MpcSettings {
+                step_s: f64::from(m.step_ms) * 1e-3,
+                horizon: m.horizon_steps as usize,
+                weight_specific_force: m.weight_lateral_specific_force,
+                weight_angular_velocity: m.weight_angular_velocity,
+                weight_tilt: m.weight_tilt,
+                weight_tilt_rate: m.weight_tilt_rate,
+                weight_acceleration: m.weight_tilt_acceleration,
+                max_tilt_rad: (params.max_tilt_deg - m.tilt_margin_deg)
+                    .max(0.0)
+                    .to_radians(),
+                max_tilt_rate_rad_s: params.tilt_roll_rate_limit_deg_s.to_radians(),
+                max_tilt_acceleration_rad_s2: m.max_tilt_acceleration_deg_s2.to_radians(),
+            };
+            let pitch_settings = mpc::MpcSettings {
+                weight_specific_force: m.weight_longitudinal_specific_force,
+                max_tilt_rate_rad_s: params.tilt_pitch_rate_limit_deg_s.to_radians(),
+                ..roll_settings
+            };
+            Some(mpc::PredictiveTilt::new(
+                [roll_settings, pitch_settings],
+                tick_period_s,
+            )?)
+        } else {
+            None
+        };
         Ok(Self {
             algorithm: params.algorithm,
             tick_period_s,
             roll,
             pitch,
             heave,
+            predictive,
             last_pose: PlatformPose::default(),
             non_finite_inputs: 0,
         })
@@ -371,8 +406,21 @@ impl Mca {
             };
         }
         let mut flags = 0;
-        let roll = self.roll.step(f_y, p, &mut flags);
-        let pitch = self.pitch.step(-f_x, q, &mut flags);
+        let (roll, pitch) = match self.predictive.as_mut() {
+            Some(predictive) => {
+                let [roll, pitch] = predictive.step(f_x, f_y, p, q);
+                let axis = |[angle_rad, rate_rad_s]: [f64; 2]| AxisOutput {
+                    angle_rad,
+                    rate_rad_s,
+                    tilt_rad: angle_rad,
+                };
+                (axis(roll), axis(pitch))
+            }
+            None => (
+                self.roll.step(f_y, p, &mut flags),
+                self.pitch.step(-f_x, q, &mut flags),
+            ),
+        };
         let (heave_m, heave_rate_m_s) = self.heave.step(f_z - GRAVITY_M_S2, &mut flags);
         let pose = PlatformPose {
             pose: Pose6 {
@@ -400,6 +448,9 @@ impl Mca {
         self.roll.reset();
         self.pitch.reset();
         self.heave.reset();
+        if let Some(predictive) = self.predictive.as_mut() {
+            predictive.reset();
+        }
         self.last_pose = PlatformPose::default();
     }
 
@@ -411,6 +462,14 @@ impl Mca {
     /// The tick period the filters were discretised at, s.
     pub fn tick_period_s(&self) -> f64 {
         self.tick_period_s
+    }
+
+    /// `algorithm = "mpc"`: the plans made and those that failed (and stopped the tilt
+    /// rate instead), both axes; `None` for the washout algorithms.
+    pub fn predictive_counts(&self) -> Option<(u64, u64)> {
+        self.predictive
+            .as_ref()
+            .map(|p| (p.solves(), p.fallbacks()))
     }
 
     /// Samples refused so far because of a non-finite input (not cleared by `reset`).

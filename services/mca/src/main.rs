@@ -21,6 +21,7 @@ struct Args {
 fn run() -> anyhow::Result<()> {
     let args = Args::parse();
     let context = start_stage(StageId::Mca, &args.stage)?;
+    context.config.mca.check_live()?;
     let mut mca = Mca::new(&context.config.mca, context.config.tick_period_s())
         .context("cannot set up the motion-cueing algorithm")?;
     run_relay::<VehicleMotion, PlatformPose>(&context, |motion| mca.step(motion))

@@ -263,6 +263,7 @@ fn run() -> anyhow::Result<ExitCode> {
     // One prefix for every child, also when the default comes from the config.
     let prefix = config.pipeline.service_prefix.clone();
     config.pipeline.service_prefix = prefix.clone();
+    config.mca.check_live()?;
     check_machine(&config)?;
     // Held for the whole run, dropped (released) when the supervisor ends.
     let mut cpu_latency_request =

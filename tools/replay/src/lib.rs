@@ -84,6 +84,9 @@ pub struct ReplaySummary {
     pub lane_departure_warnings: u64,
     /// Ticks during which a lane departure warning vibrated the wheel.
     pub lane_departure_ticks: u64,
+    /// `--mca mpc`: the plans made (both axes) and those that failed and stopped the tilt
+    /// rate instead; `None` for the washout algorithms.
+    pub mca_plans: Option<(u64, u64)>,
 }
 
 /// Where the vehicle motion comes from.
@@ -649,6 +652,7 @@ pub fn run(
         summary.final_watchdog_state = Some(watchdog.state());
         summary.watchdog_limit_hits = output.status.limit_hits.iter().sum();
         summary.lane_departure_warnings = lane_departure.warnings();
+        summary.mca_plans = mca.predictive_counts();
         if !csv {
             continue;
         }

@@ -45,7 +45,7 @@ struct Args {
     /// are left out and counted on stderr; exact repeats are skipped.
     #[arg(long, value_name = "FILE.mcap")]
     from_mcap: Option<PathBuf>,
-    /// The motion-cueing algorithm, overriding `[mca] algorithm`: mca1 or mca2.
+    /// The motion-cueing algorithm, overriding `[mca] algorithm`: mca1, mca2 or mpc.
     #[arg(long, value_name = "NAME")]
     mca: Option<String>,
     /// The vestibular model for the cue-quality metrics: meiry, reid-nahon or zacharias.
@@ -122,7 +122,8 @@ fn run() -> anyhow::Result<()> {
         config.mca.algorithm = match name.as_str() {
             "mca1" => McaAlgorithm::Mca1,
             "mca2" => McaAlgorithm::Mca2,
-            other => bail!("--mca {other:?}: expected mca1 or mca2"),
+            "mpc" => McaAlgorithm::Mpc,
+            other => bail!("--mca {other:?}: expected mca1, mca2 or mpc"),
         };
     }
     if let Some(gain) = args.post4_feedforward {
@@ -264,6 +265,9 @@ fn run() -> anyhow::Result<()> {
         summary.lane_departure_warnings,
         summary.lane_departure_ticks as f64 * config.tick_period_s(),
     );
+    if let Some((plans, fallbacks)) = summary.mca_plans {
+        println!("replay: mpc: {plans} plans, {fallbacks} failed (stopped the tilt rate instead)");
+    }
     for line in lines {
         println!("{line}");
     }

@@ -87,3 +87,50 @@ fn braking_from_100_km_h_stays_within_the_workspace_and_mca2_cues_pitch_sooner()
     );
     assert!(delay1 - delay2 > 0.5, "mca1 {delay1} s, mca2 {delay2} s");
 }
+
+/// The model-predictive tilt through the same pipeline: braking from 100 km/h stays inside
+/// the workspace and the tilt-rate threshold with the watchdog never refusing a command,
+/// every plan is solved (no fallback), and the perceived longitudinal specific force is
+/// closer to the car's than MCA 1's (RMSE, correlation, time of false cues).
+#[test]
+fn the_predictive_tilt_brakes_within_its_limits_and_cues_f_x_better_than_mca1() {
+    let (summary1, quality1) = replay("braking", McaAlgorithm::Mca1, 25.0);
+    let config = common::scripted_config("braking", |config| {
+        config.input.braking_speed_km_h = 100.0;
+        config.mca.algorithm = McaAlgorithm::Mpc;
+    });
+    let (run, _) = common::run_pipeline(&config, 25.0);
+    let quality = cue_quality(run.recording.as_ref().expect("recorded"));
+    assert_within_limits("braking, mpc", &run.summary);
+    assert_within_limits("braking, mca1", &summary1);
+    let recording = run.recording.as_ref().expect("recorded");
+    let pitch_limit_rad_s = config.mca.tilt_pitch_rate_limit_deg_s.to_radians();
+    let roll_limit_rad_s = config.mca.tilt_roll_rate_limit_deg_s.to_radians();
+    let step_s = recording.step_s;
+    for pair in recording.platform_roll_pitch_heave.windows(2) {
+        let roll_rate = (pair[1][0] - pair[0][0]) / step_s;
+        let pitch_rate = (pair[1][1] - pair[0][1]) / step_s;
+        assert!(roll_rate.abs() <= roll_limit_rad_s * 1.001, "{roll_rate}");
+        assert!(
+            pitch_rate.abs() <= pitch_limit_rad_s * 1.001,
+            "{pitch_rate}"
+        );
+    }
+    let (solves, fallbacks) = run.summary.mca_plans.expect("the predictive tilt ran");
+    assert!(solves >= 2 * 1249, "{solves} plans in 25 s");
+    assert_eq!(fallbacks, 0);
+    println!("f_x: mca1 {:?}\nf_x: mpc {:?}", quality1.f_x, quality.f_x);
+    assert!(
+        quality.f_x.rmse < quality1.f_x.rmse,
+        "{:?} {:?}",
+        quality.f_x,
+        quality1.f_x
+    );
+    assert!(
+        quality.f_x.correlation.expect("moves") > quality1.f_x.correlation.expect("moves"),
+        "{:?} {:?}",
+        quality.f_x,
+        quality1.f_x
+    );
+    assert!(quality.f_x.false_cues.duration_s < quality1.f_x.false_cues.duration_s);
+}
