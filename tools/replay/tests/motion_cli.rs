@@ -113,7 +113,7 @@ fn a_bad_motion_csv_and_a_bad_mca_are_named() {
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
-        stderr.contains("mca3") && stderr.contains("mca1 or mca2"),
+        stderr.contains("mca3") && stderr.contains("mca1, mca2 or mpc"),
         "{stderr}"
     );
     let _ = std::fs::remove_dir_all(&dir);
