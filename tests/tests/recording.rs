@@ -286,7 +286,7 @@ fn force_feedback_follows_the_model_torque_and_lane_departures_vibrate_the_wheel
     let report_path = rig.path("report.json");
     let supervisor = rig.spawn_supervisor(&[
         "--duration",
-        "21",
+        "23",
         "--quiet",
         "--record",
         out.to_str().unwrap(),
@@ -294,7 +294,7 @@ fn force_feedback_follows_the_model_torque_and_lane_departures_vibrate_the_wheel
         report_path.to_str().unwrap(),
     ]);
     // After both warnings of the first lane change (about 12.6 s and 15.8 s, 1 s each): an
-    // operator's emergency stop.
+    // operator's emergency stop, 4 s before the run's end (room for a slow start or a stall).
     std::thread::sleep(std::time::Duration::from_secs(19));
     let estop_output = rig.operator(&["estop"]);
     let output = supervisor.wait_with_output().expect("the supervisor ends");

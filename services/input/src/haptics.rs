@@ -277,6 +277,31 @@ mod tests {
         assert_eq!(force.level, 6553);
     }
 
+    /// The hard limit holds on the sum: a model torque just below it plus the warning's
+    /// vibration never exceeds it, on either side, and the sum below the limit passes.
+    #[test]
+    fn the_limit_holds_on_torque_plus_vibration() {
+        let mut haptics = Haptics::new(HapticsSettings {
+            fade_s: 0.0,
+            ..settings()
+        });
+        let (mut high, mut low) = (f64::NEG_INFINITY, f64::INFINITY);
+        for step in 0..1000 {
+            let sign = if step < 500 { 1.0 } else { -1.0 };
+            let warning = HapticsInput {
+                warning_active: true,
+                ..input(sign * 1.8, WatchdogState::Active)
+            };
+            let force = haptics.step(0.001, &warning);
+            assert!(force.torque_nm.abs() <= 2.0, "{force:?}");
+            assert!(force.level.unsigned_abs() <= (2.0 / 2.5 * 32767.0_f64).round() as u16);
+            high = high.max(force.torque_nm);
+            low = low.min(force.torque_nm);
+        }
+        // 1.8 ± 1 N·m: clipped at +2 on top, down to 0.8 below it; mirrored after the sign change.
+        assert_eq!((high, low), (2.0, -2.0));
+    }
+
     #[test]
     fn parking_fades_out_smoothly_and_an_emergency_stop_cuts_at_once() {
         let mut haptics = Haptics::new(settings());
